@@ -25,7 +25,7 @@ def _register() -> None:
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in registry:
             register(id=env_id, entry_point="softsoil_env.env:SoftSoilEnv", kwargs=dict(kwargs),
-                     max_episode_steps=_MAX_STEPS)
+                     max_episode_steps=_MAX_STEPS, vector_entry_point="softsoil_env.vector_env:SoftSoilVectorEnv")
     if SINGLE_WHEEL_ID not in registry:
         register(id=SINGLE_WHEEL_ID, entry_point="softsoil_env.single_wheel_env:SingleWheelEnv",
                  max_episode_steps=_MAX_STEPS)

@@ -1,15 +1,27 @@
 """Environment throughput benchmark: ``python -m softsoil_env.benchmark``.
 
-Prints environment steps per second (random actions, resets included, full physics:
-soil-tire model, terrain memory, multi-pass) of the single env and, in the same run,
-of Gymnasium's ``BipedalWalker-v3`` as the peer, with the ratio, and the peak
-resident memory of the process per env.
+Prints environment steps per second with random actions, resets included, full
+physics (soil-tire model, terrain memory, multi-pass), for
+
+* the single env (``gym.make``, its wrappers included),
+* the native batched env (``gym.make_vec``) at several batch sizes,
+* Gymnasium's ``BipedalWalker-v3`` in the same run, the peer, with the ratio,
+
+each measured in a fresh subprocess of one thread, with its peak resident memory
+above that of a process that only imported the packages (per env for a batch).
+``--scaling`` adds the cost-with-course-length check: per-step time on a 100 m and a
+1 km course, and at step 10 and step 10,000 of one long episode.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import platform
 import resource
+import subprocess
+import sys
 import time
 from typing import Any
 
@@ -17,9 +29,16 @@ import gymnasium as gym
 import numpy as np
 
 import softsoil_env  # noqa: F401  (registers the ids)
+from softsoil_env.env import SoftSoilEnv
+
+PEER = "BipedalWalker-v3"
 
 
-def steps_per_second(env_id: str, seconds: float, seed: int = 0, **kwargs: Any) -> float:
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def single_rate(env_id: str, seconds: float, seed: int = 0, **kwargs: Any) -> float:
     """Random-action env steps per second over ``seconds`` of wall time, resets included."""
     env = gym.make(env_id, **kwargs)
     env.action_space.seed(seed)
@@ -40,27 +59,115 @@ def steps_per_second(env_id: str, seconds: float, seed: int = 0, **kwargs: Any) 
     return rate
 
 
+def batched_rate(env_id: str, num_envs: int, seconds: float, seed: int = 0, **kwargs: Any) -> float:
+    """Random-action env steps per second (all sub-envs counted) of ``gym.make_vec``, autoreset included."""
+    env = gym.make_vec(env_id, num_envs=num_envs, **kwargs)
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    for _ in range(20):
+        env.step(env.action_space.sample())
+    n = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        env.step(env.action_space.sample())
+        n += 1
+    rate = n * num_envs / (time.perf_counter() - t0)
+    env.close()
+    return rate
+
+
+def step_cost_us(course_length: float, first: int, count: int, seed: int = 0) -> float:
+    """Mean wall time [us] of control steps ``first .. first + count`` of one episode.
+
+    A constant 10 % torque (about 1.5-2 m/s on dry sand) on a course of
+    ``course_length`` m, no time limit in reach, so that step 10,000 is still mid-course.
+    """
+    env = SoftSoilEnv(course_length=course_length, time_limit=1e6, stuck_min_time=1e3)
+    env.reset(seed=seed)
+    a = np.full(env.action_space.shape or (1,), 0.1, dtype=np.float32)
+    for _ in range(first):
+        env.step(a)
+    t0 = time.perf_counter()
+    for _ in range(count):
+        _, _, term, trunc, info = env.step(a)
+        if term or trunc:
+            raise RuntimeError(f"episode ended at {info['position_m']:.1f} m: lengthen the course")
+    return (time.perf_counter() - t0) / count * 1e6
+
+
+def _worker(spec: dict[str, Any]) -> dict[str, Any]:
+    kind = spec["kind"]
+    rss0 = _peak_rss_mb()
+    if kind == "baseline":
+        rate = 0.0
+    elif kind == "peer":
+        rate = single_rate(PEER, spec["seconds"])
+    elif kind == "single":
+        rate = single_rate(spec["env"], spec["seconds"])
+    elif kind == "batched":
+        rate = batched_rate(spec["env"], spec["num_envs"], spec["seconds"])
+    elif kind == "scaling":
+        return {"cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"])
+                         for L, s in ((100.0, 10), (1000.0, 10), (20000.0, 10), (20000.0, 10_000))}}
+    else:
+        raise ValueError(f"unknown worker kind {kind!r}")
+    return {"rate": rate, "rss_mb": _peak_rss_mb(), "rss_import_mb": rss0}
+
+
+def _run(spec: dict[str, Any]) -> dict[str, Any]:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-m", "softsoil_env.benchmark", "--worker", json.dumps(spec)],
+                         capture_output=True, text=True, env=env, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"benchmark worker {spec} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=10.0, help="wall time per measurement [s]")
     ap.add_argument("--env", default="SoftSoil/LAV8x8-v0")
+    ap.add_argument("--batch", type=int, nargs="+", default=[1, 8, 64], help="batch sizes of the batched env")
+    ap.add_argument("--scaling", action="store_true", help="also check the per-step cost against course length "
+                                                           "and step number")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    ours = steps_per_second(args.env, args.seconds)
-    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    if args.worker:
+        print(json.dumps(_worker(json.loads(args.worker))))
+        return 0
+    base = _run({"kind": "baseline"})["rss_mb"]
     try:
-        peer: float | None = steps_per_second("BipedalWalker-v3", args.seconds)
-    except gym.error.DependencyNotInstalled:
+        peer: dict[str, Any] | None = _run({"kind": "peer", "seconds": args.seconds})
+    except RuntimeError as err:
+        if "box2d" not in str(err).lower() and "DependencyNotInstalled" not in str(err):
+            raise
         peer = None
-    print(f"{'environment':<28} {'steps/s':>10} {'ratio':>7}")
-    print(f"{args.env:<28} {ours:>10.0f} {'':>7}")
-    if peer is not None:
-        print(f"{'BipedalWalker-v3':<28} {peer:>10.0f} {ours / peer:>7.2f}")
+    rows: list[tuple[str, int, dict[str, Any]]] = [("single (gym.make)", 1,
+                                                     _run({"kind": "single", "env": args.env,
+                                                           "seconds": args.seconds}))]
+    for n in args.batch:
+        rows.append((f"batched (gym.make_vec), {n} envs", n,
+                     _run({"kind": "batched", "env": args.env, "num_envs": n, "seconds": args.seconds})))
+    print(f"{args.env}: random actions, resets included, {args.seconds:g} s per row, one process and one "
+          "thread per row")
+    print(f"{'environment':<34} {'steps/s':>10} {'x peer':>8} {'MB/env':>8}")
+    for label, n, r in rows:
+        ratio = f"{r['rate'] / peer['rate']:.2f}" if peer else "-"
+        print(f"{label:<34} {r['rate']:>10.0f} {ratio:>8} {(r['rss_mb'] - base) / n:>8.1f}")
+    if peer:
+        print(f"{PEER + ' (peer)':<34} {peer['rate']:>10.0f} {'1.00':>8} {peer['rss_mb'] - base:>8.1f}")
     else:
-        print("BipedalWalker-v3: box2d not installed (pip install 'gymnasium[box2d]')")
-    print(f"peak RSS of the process: {rss1 / 1024:.0f} MB (imports, numba kernels and one env; "
-          f"{(rss1 - rss0) / 1024:.1f} MB of it during the single-env run)")
-    print(f"numpy {np.__version__}, gymnasium {gym.__version__}")
+        print(f"{PEER}: box2d not installed (pip install 'gymnasium[box2d]')")
+    print(f"MB/env: peak resident memory above a process that imported the packages ({base:.0f} MB)")
+    if args.scaling:
+        cost = _run({"kind": "scaling", "count": 200})["cost"]
+        print("\nper-step cost [us] (constant 10 % torque on dry sand, 200 steps each):")
+        print(f"  100 m course, steps 10-210:        {cost['100:10']:8.1f}")
+        print(f"  1 km course, steps 10-210:         {cost['1000:10']:8.1f}")
+        print(f"  20 km course, steps 10-210:        {cost['20000:10']:8.1f}")
+        print(f"  20 km course, steps 10000-10200:   {cost['20000:10000']:8.1f}")
+    print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
+          f"{platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}")
     return 0
 
 

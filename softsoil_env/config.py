@@ -9,6 +9,8 @@ and are converted to SI here; an unknown key or a non-physical value raises
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 from collections.abc import Callable, Mapping
 from importlib import resources
@@ -66,11 +68,23 @@ def load_yaml(kind: str, name_or_path: str | Path) -> dict[str, Any]:
     if not p.is_file():
         raise ParameterError(f"unknown {kind[:-1]} {str(name_or_path)!r}: expected one of "
                              f"{list_presets(kind)} or a path to a .yaml file")
-    with open(p, encoding="utf-8") as fh:
-        data = yaml.safe_load(fh)
+    st = p.stat()
+    data = copy.deepcopy(_parse_yaml(str(p.resolve()), st.st_mtime_ns, st.st_size))
     if not isinstance(data, dict):
         raise ParameterError(f"{p}: expected a YAML mapping, got {type(data).__name__}")
     return data
+
+
+@functools.lru_cache(maxsize=256)
+def _parse_yaml(path: str, mtime_ns: int, size: int) -> Any:
+    """Parsed YAML of a file, cached by path and modification stamp (environments load
+    their presets at every reset; parsing is the slow part)."""
+    del mtime_ns, size  # part of the cache key only
+    with open(path, encoding="utf-8") as fh:
+        return yaml.load(fh, Loader=_SafeLoader)
+
+
+_SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 def convert(data: Mapping[str, Any], spec: Mapping[str, tuple[str, Callable[[Any], Any]]],

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import replace
 from typing import Any
@@ -14,9 +13,10 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from . import config
-from .params import G, ParameterError, TerrainParams, value_range
-from .simulation import Simulation, SimulationParams
-from .task import OBS_SIZE, RewardParams, is_immobilised, observation_bounds, observe, reward_terms, stuck_window
+from .batch import F_PITCHED, F_REACHED, F_STUCK, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch
+from .params import LB, ParameterError, TerrainParams, value_range
+from .simulation import SimStorage, Simulation, SimulationParams
+from .task import OBS_SIZE, RewardParams, observation_bounds
 from .terrain import Course, Segment
 from .vehicle import N_AXLES, N_WHEELS
 
@@ -117,7 +117,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  segment_length: tuple[float, float] = (15.0, 40.0), course_length: float = 300.0,
                  gvw_klb: float | tuple[float, float] = 28.0, vehicle: str = "lav25",
                  inflation_kpa: float | None = None, max_torque: float = 3000.0, action_mode: str = "per_wheel",
-                 control_hz: float = 20.0, physics_dt: float = 0.005, settle_time: float = 3.0,
+                 control_hz: float = 20.0, physics_dt: float = 0.005, settle_time: float = 0.25,
                  grade_deg: float = 0.0, time_limit: float = 40.0, soil_scatter: float = 0.05,
                  initial_speed: float | tuple[float, float] = 0.0, slip_threshold: float = 0.2,
                  slip_weight: float = 1.0, energy_weight: float = 0.5, progress_weight: float = 1.0,
@@ -167,6 +167,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.observation_space = spaces.Box(obs_lo, obs_hi, (OBS_SIZE,), np.float32)
         self.sim: Simulation | None = None
         self._renderer: Any = None
+        # Soil-memory grid and the most segments a course can have: fixed per env, so
+        # that episodes (and a batch of envs) reuse the same storage.
+        self.n_cells = Course.uniform(self._terrains[0], self.course_length).n_cells
+        self.max_segments = math.ceil(self.course_length / segment_length[0]) + 1 if self._mixed else 1
+        self._batch: EpisodeBatch | None = None
+        self._slots = np.zeros(1, dtype=np.int64)
 
     # ------------------------------------------------------------------ episode
 
@@ -184,6 +190,18 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
+        if self._batch is None:
+            self._batch = EpisodeBatch([self])
+        self.sim = self._start_episode(self._batch.storage, 0, options)
+        self._batch.begin(0, self.sim)
+        terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
+        info = self._info(terms, reached=False, stuck=False, pitched=False)
+        if self.render_mode == "human":
+            self.render()
+        return self._batch.obs[0].copy(), info
+
+    def _start_episode(self, storage: SimStorage, slot: int, options: dict[str, Any] | None) -> Simulation:
+        """Draw this episode's vehicle, soil and course from :attr:`np_random`; build and settle its simulation."""
         opts = dict(options or {})
         unknown = sorted(set(opts) - {"gvw_klb", "initial_speed", "soil_scatter"})
         if unknown:
@@ -192,90 +210,74 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         rng = self.np_random
         gvw = self._draw(rng, value_range("gvw_klb", opts.get("gvw_klb", self._gvw_range), True))
         v0 = self._draw(rng, value_range("initial_speed", opts.get("initial_speed", self._speed_range), False))
-        sigma = float(opts.get("soil_scatter", self.soil_scatter))
-        if not 0.0 <= sigma <= 0.5:
+        sigma = opts.get("soil_scatter", self.soil_scatter)
+        if not (isinstance(sigma, (int, float)) and 0.0 <= sigma <= 0.5):
             raise ParameterError(f"soil_scatter = {sigma!r}: expected 0..0.5")
-        terrains = [self._scatter(rng, t, sigma) for t in self._terrains]
+        terrains = [self._scatter(rng, t, float(sigma)) for t in self._terrains]
         if self._mixed:
             course = Course.random_mixed(rng, terrains, self.course_length, self.segment_length)
         else:
             course = Course([Segment(0.0, self.course_length, terrains[0])])
-        vehicle = config.load_vehicle(self._vehicle_name, gvw_klb=gvw)
+        vehicle = replace(self._vehicle, gross_mass=gvw * (1000.0 * LB))  # as config's gvw_klb
         inflation = self._inflation if self._inflation is not None else \
             vehicle.tire.inflation_for(self._terrains[0].name)
-        self.sim = Simulation(vehicle, course, self.sim_params, inflation_pressure=inflation)
+        sim = Simulation(vehicle, course, self.sim_params, inflation_pressure=inflation, storage=storage, slot=slot)
         if v0 != 0.0:
-            self.sim.reset(initial_speed=v0)
-        self._history: deque[float] = deque([self.sim.position],
-                                            maxlen=stuck_window(self.reward_params, self.sim_params.control_dt) + 1)
-        self._steps = 0
-        terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
-        info = self._info(terms, reached=False, stuck=False, pitched=False)
-        if self.render_mode == "human":
-            self.render()
-        return observe(self.sim), info
-
-    def _torques(self, action: npt.ArrayLike) -> npt.NDArray[np.float64]:
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action has shape {a.shape}: expected {self.action_space.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action = {a!r}: expected finite values in [-1, 1]")
-        a = np.clip(a, -1.0, 1.0) * self.max_torque
-        if self.action_mode == "per_axle":
-            return np.repeat(a, 2)
-        if self.action_mode == "shared":
-            return np.full(N_WHEELS, a[0])
-        return a
+            sim.set_speed(v0)
+        return sim
 
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        if self.sim is None:
+        if self.sim is None or self._batch is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        sim = self.sim
-        torques = self._torques(action)
-        x0, e0 = sim.position, sim.energy_drive
-        sim.step(torques)
-        self._steps += 1
-        terms = reward_terms(self.reward_params, sim.wheel_slip, sim.vehicle_params.gross_mass * G,
-                             sim.position - x0, sim.energy_drive - e0)
-        reward = float(sum(terms.values()))
-        rp = self.reward_params
-        self._history.append(sim.position)
-        reached = sim.position >= sim.course.end
-        stuck = is_immobilised(rp, self._history, self.sim_params.control_dt, sim.time,
-                               float(np.mean(sim.wheel_depth)), sim.vehicle_params.tire.radius)
-        pitched = abs(sim.pitch) > rp.pitch_limit
-        terminated = bool(reached or stuck or pitched)
-        truncated = bool(not terminated and sim.time >= self.time_limit - 1e-9)
+        batch = self._batch
+        try:
+            torques = batch.torques(action, 1)
+        except ValueError as err:
+            raise ValueError(f"{err} (action space {self.action_space})") from None
+        batch.advance(self._slots, torques)
+        t = batch.terms[0]
+        f = batch.flags[0]
+        terms = {"reward_progress": float(t[T_PROGRESS]), "reward_slip": float(t[T_SLIP]),
+                 "reward_energy": float(t[T_ENERGY])}
+        reward = float(t[T_PROGRESS] + t[T_SLIP] + t[T_ENERGY])
+        reached, stuck, pitched = bool(f[F_REACHED]), bool(f[F_STUCK]), bool(f[F_PITCHED])
+        terminated = reached or stuck or pitched
+        truncated = bool(not terminated and self.sim.time >= self.time_limit - 1e-9)
         info = self._info(terms, reached, stuck, pitched)
         if self.render_mode == "human":
             self.render()
-        return observe(sim), reward, terminated, truncated, info
+        return batch.obs[0].copy(), reward, terminated, truncated, info
 
     def _info(self, terms: dict[str, float], reached: bool, stuck: bool, pitched: bool) -> dict[str, Any]:
         sim = self.sim
         assert sim is not None
+        hull = sim.hull
+        x = sim.position
+        course = sim.course
+        seg = course.segments[0] if len(course.segments) == 1 else course.segments[course.segment_at(x)]
+        slip = sim.wheel_slip.copy()
+        depth = sim.wheel_depth.copy()
         return {
             **terms,
             "time_s": sim.time,
-            "position_m": sim.position,
-            "speed_mps": sim.speed,
-            "pitch_rad": sim.pitch,
+            "position_m": x,
+            "speed_mps": float(hull[2]),
+            "pitch_rad": float(hull[4]),
             "gvw_klb": sim.vehicle_params.gross_weight_klb,
-            "terrain": sim.course.segments[sim.course.segment_at(sim.position)].terrain.name,
-            "slip": sim.wheel_slip.copy(),
+            "terrain": seg.terrain.name,
+            "slip": slip,
             "sinkage_m": sim.wheel_sinkage.copy(),
-            "depth_m": sim.wheel_depth.copy(),
+            "depth_m": depth,
             "tire_deflection_m": sim.tire_deflection.copy(),
             "load_N": sim.wheel_load.copy(),
             "drawbar_pull_N": sim.drawbar_pull.copy(),
             "torque_Nm": sim.applied_torque.copy(),
-            "mean_slip": float(np.mean(sim.wheel_slip)),
-            "mean_sinkage_m": float(np.mean(sim.wheel_depth)),
+            "mean_slip": float(slip.sum()) / N_WHEELS,
+            "mean_sinkage_m": float(depth.sum()) / N_WHEELS,
             "drive_energy_J": sim.energy_drive,
-            "reached_goal": bool(reached),
-            "immobilised": bool(stuck),
-            "pitched_over": bool(pitched),
+            "reached_goal": reached,
+            "immobilised": stuck,
+            "pitched_over": pitched,
         }
 
     # ------------------------------------------------------------------ rendering

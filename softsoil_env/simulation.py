@@ -2,25 +2,46 @@
 
 One :class:`Simulation` owns a :class:`~softsoil_env.vehicle.Vehicle`, a
 :class:`~softsoil_env.terrain.Course` and its :class:`~softsoil_env.terrain.TrackMemory`.
-Each physics substep reads all body states in one batch, evaluates every wheel's soil
-contact and updates the soil memory in one compiled call (:func:`wheel_soil_step`),
-writes all forces in one batch and steps pymunk. A control step is a whole number of
-physics substeps.
+Each physics substep reads all body states in one batch (:mod:`pymunk.batch`), evaluates
+the suspension and every wheel's soil contact and updates the soil memory in one
+compiled call (:func:`substep_kernel`), writes all forces in one batch and steps
+pymunk. A control step is a whole number of physics substeps.
+
+The kernel works on :class:`SimStorage`, stacked arrays of any number of simulations:
+a single :class:`Simulation` owns a storage of one, a batch (``vector_env``) binds many
+simulations to the rows of one storage and advances them all with one kernel call per
+substep. Each simulation's arithmetic is the same either way, so a simulation in a
+batch follows the same trajectory, bit for bit, as on its own.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numba as nb
 import numpy as np
 import numpy.typing as npt
 
 from . import soil_tire as st
-from .params import ModelParams, ParameterError, _check
+from .params import G, ModelParams, ParameterError, _check
 from .terrain import Course, TrackMemory
-from .vehicle import N_WHEELS, Vehicle, VehicleParams
+from .vehicle import (
+    IO_FORCE,
+    IO_OUT_STRIDE,
+    IO_TORQUE,
+    N_WHEELS,
+    S_C,
+    S_K,
+    S_REST,
+    SUSPENSION_COLUMNS,
+    Vehicle,
+    VehicleParams,
+    _unpack_state,
+    io_sizes,
+    spring_geometry,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -30,11 +51,15 @@ class SimulationParams:
     """Time stepping and scenario-level settings."""
 
     physics_dt: float = 0.005
-    """Physics substep [s]; chosen by the accuracy study (``python -m softsoil_env.benchmark --accuracy``)."""
+    """Physics substep [s]; chosen by the accuracy study (``python -m softsoil_env.accuracy``)."""
     control_dt: float = 0.05
     """Control step [s]; must be a whole number of physics substeps."""
-    settle_time: float = 3.0
-    """Settling under gravity before the first control step [s]."""
+    settle_time: float = 0.25
+    """Settling under gravity before the first control step [s], after the vehicle is
+    placed at its static equilibrium on the soil (see :meth:`Simulation.reset`)."""
+    solver_iterations: int = 5
+    """pymunk constraint-solver iterations per substep (the wheel sliders); 5 to 20 give the
+    same results to 5 digits in the accuracy study."""
     grade: float = 0.0
     """Course slope [rad], positive uphill."""
     model: ModelParams = field(default_factory=ModelParams)
@@ -45,6 +70,9 @@ class SimulationParams:
         _check("simulation", "control_dt", self.control_dt, 1e-5, 10.0, unit="[s]")
         _check("simulation", "settle_time", self.settle_time, 0.0, 60.0, unit="[s]")
         _check("simulation", "grade", self.grade, -math.radians(45), math.radians(45), unit="[rad]")
+        if not (isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 1000):
+            raise ParameterError(f"simulation.solver_iterations = {self.solver_iterations!r}: expected an integer "
+                                 "1..1000")
         self.substeps  # noqa: B018 - validates the ratio
 
     @property
@@ -164,6 +192,177 @@ def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive
         force[w, 2] = net
 
 
+# Columns of SimStorage.scalars.
+SC_ORIGIN, SC_CELL, SC_POWER, SC_ENERGY = range(4)
+
+
+class SimStorage:
+    """Stacked kernel arrays of ``n`` simulations (row i belongs to the simulation in slot i).
+
+    Args:
+        n: Number of slots.
+        n_cells: Soil-memory cells per track (every slot's course must have this many).
+        max_segments: Most course segments a slot may hold.
+    """
+
+    def __init__(self, n: int, n_cells: int, max_segments: int) -> None:
+        if n < 1 or n_cells < 1 or max_segments < 1:
+            raise ParameterError(f"storage of {n} slots, {n_cells} cells, {max_segments} segments: expected >= 1 each")
+        n_in, n_out = io_sizes()
+        nb_ = N_WHEELS + 1
+        self.n = n
+        self.n_cells = n_cells
+        self.max_segments = max_segments
+        self.raw_in = np.zeros((n, n_in))
+        self.raw_out = np.zeros((n, n_out))
+        self.native_row = np.zeros((n, nb_), dtype=np.int64)
+        self.io_layout = np.zeros((n, 8), dtype=np.int64)
+        self.state = np.zeros((n, nb_, 7))
+        self.suspension = np.zeros((n, N_WHEELS, SUSPENSION_COLUMNS))
+        self.drive_torque = np.zeros((n, N_WHEELS))
+        self.wheel_state = np.zeros((n, N_WHEELS, 4))
+        self.compaction = np.zeros((n, 2, n_cells))
+        self.cell_segment = np.zeros((n, n_cells), dtype=np.int64)
+        self.terrain_table = np.zeros((n, max_segments, st.TERRAIN_COLUMNS))
+        self.tire_table = np.zeros((n, N_WHEELS, st.TIRE_COLUMNS))
+        self.scalars = np.zeros((n, 4))
+        self.out = np.zeros((n, N_WHEELS, st.OUT_COLUMNS))
+        self.extra = np.zeros((n, N_WHEELS, WHEEL_EXTRA))
+        self.force = np.zeros((n, N_WHEELS, 3))
+        self.wheel_track = np.array([w % 2 for w in range(N_WHEELS)], dtype=np.int64)
+        #: Physics substeps run since the end of each slot's settling.
+        self.count = np.zeros(n, dtype=np.int64)
+
+    def kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
+        """The arguments of :func:`substep_kernel` after ``slots``: ``substep_kernel(slots, *args)``."""
+        m = params.model
+        return (self.raw_in, self.native_row, self.io_layout, self.state, self.suspension, self.wheel_track,
+                    self.drive_torque, self.wheel_state, self.compaction, self.cell_segment, self.terrain_table,
+                    self.tire_table, self.scalars, params.physics_dt, m.relaxation_length, m.slip_speed_floor,
+                    m.resistance_fade_speed, self.out, self.extra, self.force, self.raw_out)
+
+    def substep(self, slots: npt.NDArray[np.int64], params: SimulationParams) -> None:
+        """Run the kernel for ``slots`` (the caller fetches before and pushes after)."""
+        substep_kernel(slots, *self.kernel_args(params))
+
+
+@nb.njit(cache=True)
+def substep_kernel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row: npt.NDArray[np.int64],
+                   io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
+                   wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
+                   compaction: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
+                   tire: FloatArray, scalars: FloatArray, dt: float, relaxation_length: float, speed_floor: float,
+                   fade_speed: float, out: FloatArray, extra: FloatArray, force: FloatArray,
+                   raw_out: FloatArray) -> None:
+    """One physics substep of the simulations in ``slots``, between pymunk's read and write.
+
+    For each slot: unpack the body states read from pymunk, evaluate every wheel's
+    soil contact and update the soil memory (:func:`wheel_soil_step`), evaluate the
+    suspension spring-dampers, and pack the body forces and torques for pymunk
+    (native body order); accumulate the drive energy.
+    """
+    for j in range(slots.shape[0]):
+        _substep_slot(slots[j], raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
+                      wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
+                      speed_floor, fade_speed, out, extra, force, raw_out)
+
+
+@nb.njit(cache=True, parallel=True)
+def substep_kernel_parallel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row: npt.NDArray[np.int64],
+                            io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
+                            wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
+                            compaction: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
+                            tire: FloatArray, scalars: FloatArray, dt: float, relaxation_length: float,
+                            speed_floor: float, fade_speed: float, out: FloatArray, extra: FloatArray,
+                            force: FloatArray, raw_out: FloatArray) -> None:
+    """:func:`substep_kernel` with the slots shared among numba's threads (for large batches).
+
+    Slots are independent and each is computed by the same :func:`_substep_slot`, so
+    the results do not depend on the thread count or on the batch.
+    """
+    for j in nb.prange(slots.shape[0]):
+        _substep_slot(slots[j], raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
+                      wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
+                      speed_floor, fade_speed, out, extra, force, raw_out)
+
+
+@nb.njit(cache=True)
+def _substep_slot(e: int, raw_in: FloatArray, native_row: npt.NDArray[np.int64],
+                   io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
+                   wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
+                   compaction: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
+                   tire: FloatArray, scalars: FloatArray, dt: float, relaxation_length: float, speed_floor: float,
+                   fade_speed: float, out: FloatArray, extra: FloatArray, force: FloatArray,
+                   raw_out: FloatArray) -> None:
+    _unpack_state(raw_in[e], native_row[e], io_layout[e], state[e])
+    sc = scalars[e]
+    wheel_soil_step(state[e], wheel_track, drive_torque[e], wheel_state[e], compaction[e], cell_segment[e],
+                    terrain_table[e], tire[e], sc[SC_ORIGIN], sc[SC_CELL], dt, relaxation_length, speed_floor,
+                    fade_speed, sc[SC_POWER], out[e], extra[e], force[e])
+    lay = io_layout[e]
+    stride = lay[IO_OUT_STRIDE]
+    fo = lay[IO_FORCE]
+    to = lay[IO_TORQUE]
+    ro = raw_out[e]
+    nr = native_row[e]
+    hull = state[e, 0]
+    hfx = 0.0
+    hfy = 0.0
+    htq = 0.0
+    energy = 0.0
+    for w in range(N_WHEELS):
+        susp = suspension[e, w]
+        rx, ry, nx, ny, length, rate = spring_geometry(hull, state[e, w + 1], susp)
+        fs = susp[S_K] * (susp[S_REST] - length) - susp[S_C] * rate  # > 0 pushes hull and wheel apart
+        f = force[e, w]
+        k = nr[w + 1] * stride
+        ro[k + fo] = f[0] + fs * nx
+        ro[k + fo + 1] = f[1] + fs * ny
+        ro[k + to] = -f[2]  # forward spin is negative angular velocity
+        hfx -= fs * nx
+        hfy -= fs * ny
+        htq -= rx * fs * ny - ry * fs * nx
+        drive = extra[e, w, W_DRIVE]
+        htq += drive  # reaction of the drive torque on the hull: nose up under drive
+        energy += drive * extra[e, w, W_SPIN]
+    k = nr[0] * stride
+    ro[k + fo] = hfx
+    ro[k + fo + 1] = hfy
+    ro[k + to] = htq
+    sc[SC_ENERGY] += energy * dt
+
+
+def _static_wheel_heights(sim: Simulation) -> npt.NDArray[np.float64]:
+    """Wheel-centre heights [m] at which virgin soil carries each wheel's static load at zero slip."""
+    vp = sim.vehicle_params
+    loads = (np.repeat(vp.static_spring_forces(), 2) + vp.wheel_mass * G) * math.cos(sim.params.grade)
+    x = sim.vehicle.state[1:, 0]
+    heights = np.empty(N_WHEELS)
+    for w in range(N_WHEELS):
+        seg = sim.course.cell_segment[sim.course.cell_index(float(x[w]))]
+        heights[w] = _bisect_height(float(loads[w]), sim.terrain_table[seg], sim.tire_table[w])
+    return heights
+
+
+@nb.njit(cache=True)
+def _bisect_height(load: float, terrain: FloatArray, tire: FloatArray) -> float:
+    """Centre height above virgin soil [m] where the soil reaction equals ``load`` [N];
+    the axle height (0) if even that cannot carry it. The reaction falls as the wheel rises."""
+    out = np.empty(st.OUT_COLUMNS)
+    lo, hi = 0.0, tire[st.R_RADIUS]
+    st.wheel_point(lo, 0.0, 0.0, 0.0, terrain, tire, out)
+    if out[st.O_LOAD] <= load:
+        return lo
+    for _ in range(48):  # 2**-48 of the radius: below 1e-14 m
+        mid = 0.5 * (lo + hi)
+        st.wheel_point(mid, 0.0, 0.0, 0.0, terrain, tire, out)
+        if out[st.O_LOAD] > load:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
 class Simulation:
     """The vehicle on a course, advanced in control steps of whole physics substeps.
 
@@ -173,10 +372,13 @@ class Simulation:
         params: Time stepping, grade and model settings.
         inflation_pressure: Tire inflation [Pa]; default the tire's setting for the
             course's first terrain.
+        storage, slot: Place the kernel arrays in row ``slot`` of a shared
+            :class:`SimStorage` (for batches); default a storage of its own.
     """
 
     def __init__(self, vehicle: VehicleParams, course: Course, params: SimulationParams | None = None,
-                 inflation_pressure: float | None = None) -> None:
+                 inflation_pressure: float | None = None, storage: SimStorage | None = None,
+                 slot: int = 0) -> None:
         self.vehicle_params = vehicle
         self.course = course
         self.params = params or SimulationParams()
@@ -187,78 +389,162 @@ class Simulation:
             else float(inflation_pressure)
         _check("simulation", "inflation_pressure", p_i, 0.0, 2e6, lo_open=True, unit="[Pa]")
         self.inflation_pressure = p_i
-        self.terrain_table = course.terrain_table(tire.width, m)
-        self.tire_table = np.tile(st.pack_tire(tire, p_i), (N_WHEELS, 1))
-        self.wheel_track = np.array([w % 2 for w in range(N_WHEELS)], dtype=np.int64)
-        self.memory = TrackMemory(course, n_tracks=2)
-        self.out = np.zeros((N_WHEELS, st.OUT_COLUMNS))
-        self.extra = np.zeros((N_WHEELS, WHEEL_EXTRA))
-        self.force = np.zeros((N_WHEELS, 3))
-        self.drive_torque = np.zeros(N_WHEELS)
-        self._wheel_power = vehicle.engine_power / N_WHEELS
-        self.time = 0.0
+        n_seg = len(course.segments)
+        if storage is None:
+            storage = SimStorage(1, course.n_cells, n_seg)
+        if not 0 <= slot < storage.n:
+            raise ParameterError(f"slot = {slot!r}: expected 0..{storage.n - 1}")
+        if course.n_cells != storage.n_cells or n_seg > storage.max_segments:
+            raise ParameterError(f"course of {course.n_cells} cells and {n_seg} segments does not fit a storage of "
+                                 f"{storage.n_cells} cells and at most {storage.max_segments} segments")
+        self.storage = storage
+        self.slot = slot
+        self._kernel_args = storage.kernel_args(self.params)
+        self._slots = np.array([slot], dtype=np.int64)
+        i = slot
+        self.terrain_table = storage.terrain_table[i, :n_seg]
+        self.terrain_table[:] = course.terrain_table(tire.width, m)
+        storage.cell_segment[i] = course.cell_segment
+        self.tire_table = storage.tire_table[i]
+        self.tire_table[:] = st.pack_tire(tire, p_i)
+        self.wheel_track = storage.wheel_track
+        self.memory = TrackMemory(course, n_tracks=2, compaction=storage.compaction[i])
+        self.out = storage.out[i]
+        self.extra = storage.extra[i]
+        self.force = storage.force[i]
+        self.drive_torque = storage.drive_torque[i]
+        self.wheel_state = storage.wheel_state[i]
+        self._scalars = storage.scalars[i]
+        self._scalars[SC_ORIGIN] = course.origin
+        self._scalars[SC_CELL] = course.cell_size
+        self._scalars[SC_POWER] = vehicle.engine_power / N_WHEELS
         self.vehicle: Vehicle
         self.reset()
 
     # ------------------------------------------------------------------ lifecycle
 
+    @property
+    def time(self) -> float:
+        """Time since the end of settling [s] (whole substeps)."""
+        return float(self.storage.count[self.slot]) * self.params.physics_dt
+
+    @property
+    def energy_drive(self) -> float:
+        """Drive energy spent since the end of settling [J] (positive and negative work of the drive torques)."""
+        return float(self._scalars[SC_ENERGY])
+
     def reset(self, initial_speed: float = 0.0, settle: bool = True) -> None:
-        """Virgin soil, a new vehicle just touching it, settled under gravity.
+        """Virgin soil and a new vehicle at rest on it, settled under gravity.
+
+        With ``settle``, each wheel is placed at the height where virgin soil carries
+        its static load (the static spring force of its axle plus its own weight) at
+        zero slip, as if lowered slowly, with its sinkage recorded in the soil memory;
+        the hull sits level over the wheels with its springs at their static
+        preload; then the vehicle settles for ``params.settle_time`` s with no torque,
+        which damps the small residual of unequal sinkage. Without ``settle`` the
+        wheels just touch the surface and nothing is run.
 
         Args:
             initial_speed: Forward speed given to every body after settling [m/s]
                 (wheels free rolling).
-            settle: Run the settling phase (``params.settle_time``) with zero torque.
+            settle: Place the vehicle at static equilibrium and run the settling phase.
         """
+        p = self.params
+        s = self.storage
+        i = self.slot
         self.memory.reset()
-        self.vehicle = Vehicle(self.vehicle_params, grade=self.params.grade, x0=0.0)
+        self.vehicle = Vehicle(self.vehicle_params, grade=p.grade, x0=0.0, solver_iterations=p.solver_iterations,
+                               raw_in=s.raw_in[i], raw_out=s.raw_out[i])
+        s.native_row[i] = self.vehicle.native_row
+        s.io_layout[i] = self.vehicle.io_layout
+        s.suspension[i] = self.vehicle.suspension
+        s.state[i] = self.vehicle.state
+        self.vehicle.state = s.state[i]
         # slip [-], rolling radius [m], current cell, own deepest sinkage there [m]
-        self.wheel_state = np.zeros((N_WHEELS, 4))
+        self.wheel_state[:] = 0.0
         self.wheel_state[:, 1] = self.vehicle_params.tire.radius
         self.wheel_state[:, 2] = -1
         self.out[:] = 0.0
+        self.extra[:] = 0.0
         self.drive_torque[:] = 0.0
-        self.time = 0.0
-        self.energy_drive = 0.0
-        if settle and self.params.settle_time > 0.0:
-            n = round(self.params.settle_time / self.params.physics_dt)
-            for _ in range(n):
+        if settle:
+            self._place_on_soil()
+            for _ in range(round(p.settle_time / p.physics_dt)):
                 self.substep()
-        self.time = 0.0
-        self.energy_drive = 0.0
+        self.storage.count[self.slot] = 0
+        self._scalars[SC_ENERGY] = 0.0
         if initial_speed != 0.0:
-            self.vehicle.set_speed(initial_speed, self.wheel_state[:, 1])
-            self.wheel_state[:, 0] = 0.0
+            self.set_speed(initial_speed)
+
+    def set_speed(self, speed: float) -> None:
+        """Give every body forward speed ``speed`` [m/s], wheels free rolling (zero slip)."""
+        self.vehicle.set_speed(speed, self.wheel_state[:, 1])
+        self.wheel_state[:, 0] = 0.0
+
+    def _place_on_soil(self) -> None:
+        """Put each wheel at its static height on virgin soil and the hull on a line fitted to them.
+
+        The static spring forces are linear along the hull, and so nearly are the
+        sinkages: the hull pose (height and pitch) is the least-squares fit of the
+        wheel heights along it, each wheel sits on its slider at its own height, and
+        what is left over is a residual of a fraction of a millimetre per spring.
+        """
+        v = self.vehicle
+        vp = self.vehicle_params
+        heights = _static_wheel_heights(self)
+        state = v.read_state().copy()
+        xl = v.wheel_x_local
+        slope, intercept = np.polyfit(xl, heights, 1)
+        pitch = math.atan(slope)
+        c, s_ = math.cos(pitch), math.sin(pitch)
+        hull_y = intercept + vp.cg_height * c
+        hull_x = state[0, 0]
+        state[0, 1] = hull_y
+        state[0, 4] = pitch
+        for w in range(N_WHEELS):
+            # On the slider (hull-local x = xl) at the wheel's own height.
+            y_local = (heights[w] - hull_y - xl[w] * s_) / c
+            state[w + 1, 0] = hull_x + xl[w] * c - y_local * s_
+            state[w + 1, 1] = heights[w]
+            state[w + 1, 4] = 0.0
+        v.write_state(state)
+        # One evaluation in place records each wheel's static sinkage as its own history.
+        for w in range(N_WHEELS):
+            self.wheel_state[w, 2] = self.course.cell_index(float(state[w + 1, 0]))
+        v.fetch()
+        substep_kernel(self._slots, *self._kernel_args)
+        self.wheel_state[:, 3] = self.out[:, st.O_DEPTH]
+        self.wheel_state[:, 0] = 0.0
 
     def substep(self) -> None:
         """One physics substep with the current :attr:`drive_torque`."""
         v = self.vehicle
-        state = v.read_state()
-        p = self.params
-        m = p.model
-        wheel_soil_step(state, self.wheel_track, self.drive_torque, self.wheel_state, self.memory.compaction,
-                        self.course.cell_segment, self.terrain_table, self.tire_table,
-                        self.course.origin, self.course.cell_size, p.physics_dt, m.relaxation_length,
-                        m.slip_speed_floor, m.resistance_fade_speed, self._wheel_power, self.out, self.extra,
-                        self.force)
-        f = self.force
-        applied = self.extra[:, W_DRIVE]
-        v.apply(f[:, 0], f[:, 1], f[:, 2], applied)
-        v.step(p.physics_dt)
-        self.energy_drive += float(np.dot(applied, self.extra[:, W_SPIN])) * p.physics_dt
-        self.time += p.physics_dt
+        v.fetch()
+        substep_kernel(self._slots, *self._kernel_args)
+        v.push_and_step(self.params.physics_dt)
+        self.storage.count[self.slot] += 1
 
     def step(self, drive_torque: npt.ArrayLike) -> None:
         """One control step: hold ``drive_torque`` [N m] per wheel for all substeps."""
+        self.set_torque(drive_torque)
+        v = self.vehicle
+        fetch, push = v.fetch, v.push_and_step
+        slots, dt, args = self._slots, self.params.physics_dt, self._kernel_args
+        for _ in range(self.substeps):
+            fetch()
+            substep_kernel(slots, *args)
+            push(dt)
+        self.storage.count[self.slot] += self.substeps
+        v.read_state()
+
+    def set_torque(self, drive_torque: npt.ArrayLike) -> None:
+        """Set the drive torque [N m] per wheel (a scalar for all) held until changed."""
         tq = np.asarray(drive_torque, dtype=np.float64)
         if tq.shape != (N_WHEELS,):
             tq = np.broadcast_to(tq, (N_WHEELS,))
         if not np.all(np.isfinite(tq)):
             raise ValueError(f"drive_torque = {tq!r}: expected finite values [N m]")
         self.drive_torque[:] = tq
-        for _ in range(self.substeps):
-            self.substep()
-        self.vehicle.read_state()
 
     # ------------------------------------------------------------------ readings (SI)
 

@@ -129,9 +129,13 @@ class TrackMemory:
     ``compaction[t, c]`` is the deepest compaction ``z_u`` [m] of cell c of track t.
     """
 
-    def __init__(self, course: Course, n_tracks: int = 2) -> None:
+    def __init__(self, course: Course, n_tracks: int = 2,
+                 compaction: npt.NDArray[np.float64] | None = None) -> None:
         self.course = course
-        self.compaction = np.zeros((n_tracks, course.n_cells))
+        shape = (n_tracks, course.n_cells)
+        if compaction is not None and compaction.shape != shape:
+            raise ParameterError(f"compaction storage of shape {compaction.shape}: expected {shape}")
+        self.compaction = np.zeros(shape) if compaction is None else compaction
 
     def reset(self) -> None:
         """Virgin soil everywhere."""

@@ -3,9 +3,9 @@
 Side view, x forward, y up; the original soil surface is y = 0. One hull body
 (surge, heave, pitch) and eight wheel bodies, two per axle (left and right share x
 but each has its own spin, suspension travel, soil track and forces). Each wheel
-rides a vertical :class:`pymunk.GrooveJoint` on the hull with a
-:class:`pymunk.DampedSpring` (spring and damper); the groove ends are the bump and
-rebound stops. Wheels carry no collision shapes: ground forces come only from the
+rides a vertical :class:`pymunk.GrooveJoint` on the hull with a spring and damper
+(evaluated with the soil forces in the compiled substep); the groove ends are the bump
+and rebound stops. Wheels carry no collision shapes: ground forces come only from the
 soil-tire model, applied at the wheel centre each physics substep.
 
 pymunk conventions handled here: forces are cleared after every step (re-applied by
@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import numpy.typing as npt
 import pymunk
@@ -115,23 +116,45 @@ class VehicleParams:
         return a + b * x
 
 
+#: Suspension columns per wheel, read by the substep kernel.
+S_X, S_Y, S_REST, S_K, S_C = range(5)
+SUSPENSION_COLUMNS = 5
+#: Spare floats past the read records, so that pymunk never needs to grow the buffer.
+_READ_SPARE = 64
+
+
 class Vehicle:
     """A pymunk model of the vehicle in its own :class:`pymunk.Space`.
+
+    Each wheel body rides a :class:`pymunk.GrooveJoint` on the hull; the suspension
+    spring-damper between the hull and the wheel is evaluated by the substep kernel
+    (``suspension`` rows), with the soil forces, and written with them as body forces:
+    one compiled pass instead of eight pymunk constraints more in the solver.
+
+    State I/O goes through :mod:`pymunk.batch` into two fixed float64 arrays,
+    :attr:`raw_in` (positions, velocities, angles, spins of all bodies in pymunk's
+    native order) and :attr:`raw_out` (forces and torques); pass views of a larger
+    array to place them in a batch.
 
     Args:
         params: Vehicle parameters.
         grade: Slope of the course [rad], positive uphill; gravity is rotated.
         x0: Initial x of the first axle [m].
         wheel_height: Initial wheel-centre height above the original surface [m].
+        solver_iterations: pymunk constraint-solver iterations per step.
+        raw_in, raw_out: Storage for the I/O records (default: own arrays); see
+            :func:`io_sizes`.
     """
 
     def __init__(self, params: VehicleParams, grade: float = 0.0, x0: float = 0.0,
-                 wheel_height: float | None = None) -> None:
+                 wheel_height: float | None = None, solver_iterations: int = 10,
+                 raw_in: npt.NDArray[np.float64] | None = None,
+                 raw_out: npt.NDArray[np.float64] | None = None) -> None:
         self.params = p = params
         self.space = space = pymunk.Space()
         space.gravity = (-G * math.sin(grade), -G * math.cos(grade))
         space.damping = 1.0
-        space.iterations = 20
+        space.iterations = int(solver_iterations)
         h0 = p.tire.radius if wheel_height is None else wheel_height
         hull = pymunk.Body(p.hull_mass, p.hull_mass * p.pitch_radius_of_gyration**2)
         hull.position = (x0 - p.cg_station, h0 + p.cg_height)
@@ -140,87 +163,149 @@ class Vehicle:
         spring_force = p.static_spring_forces()
         self.wheels: list[pymunk.Body] = []
         self.wheel_x_local = np.empty(N_WHEELS)
-        self.springs: list[pymunk.DampedSpring] = []
+        self.suspension = np.empty((N_WHEELS, SUSPENSION_COLUMNS))
         for axle in range(N_AXLES):
             xl = p.cg_station - p.axle_stations[axle]
             for _side in (LEFT, RIGHT):
+                i = len(self.wheels)
                 w = pymunk.Body(p.wheel_mass, p.wheel_spin_inertia)
                 w.position = (hull.position.x + xl, h0)
-                top = (xl, -p.cg_height + p.spring_length)
                 groove = pymunk.GrooveJoint(hull, w, (xl, -p.cg_height - p.suspension_travel),
                                             (xl, -p.cg_height + p.suspension_travel), (0, 0))
-                spring = pymunk.DampedSpring(hull, w, top, (0, 0),
-                                             p.spring_length + spring_force[axle] / p.suspension_stiffness,
-                                             p.suspension_stiffness, p.suspension_damping)
-                space.add(w, groove, spring)
+                space.add(w, groove)
                 self.wheels.append(w)
-                self.springs.append(spring)
-                self.wheel_x_local[len(self.wheels) - 1] = xl
+                self.wheel_x_local[i] = xl
+                # Spring top on the hull, spring_length above the static wheel centre;
+                # its rest length carries the static preload.
+                self.suspension[i] = (xl, -p.cg_height + p.spring_length,
+                                      p.spring_length + spring_force[axle] / p.suspension_stiffness,
+                                      p.suspension_stiffness, p.suspension_damping)
         self.bodies = [hull, *self.wheels]
-        self._flags_read = (pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
-                            | pb.BodyFields.ANGLE | pb.BodyFields.ANGULAR_VELOCITY)
+        n = len(self.bodies)
+        self._flags_read = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGLE \
+            | pb.BodyFields.ANGULAR_VELOCITY
         self._flags_write = pb.BodyFields.FORCE | pb.BodyFields.TORQUE
-        self._read_buf = pb.Buffer()
-        self._write_buf = pb.Buffer()
-        self._write = np.zeros((len(self.bodies), 3))
-        self._layout = pb.get_body_layout(self._flags_read)
+        lay = pb.get_body_layout(self._flags_read)
+        lay_w = pb.get_body_layout(self._flags_write)
+        #: Read-record stride and columns, write-record stride and columns (see :data:`IO_*`).
+        self.io_layout = np.array([lay.float_stride, lay[pb.BodyFields.POSITION][0], lay[pb.BodyFields.VELOCITY][0],
+                                   lay[pb.BodyFields.ANGLE][0], lay[pb.BodyFields.ANGULAR_VELOCITY][0],
+                                   lay_w.float_stride, lay_w[pb.BodyFields.FORCE][0],
+                                   lay_w[pb.BodyFields.TORQUE][0]], dtype=np.int64)
+        n_in, n_out = io_sizes()
+        self.raw_in = np.zeros(n_in) if raw_in is None else raw_in
+        self.raw_out = np.zeros(n_out) if raw_out is None else raw_out
+        if self.raw_in.shape != (n_in,) or self.raw_out.shape != (n_out,):
+            raise ParameterError(f"vehicle I/O storage of shapes {self.raw_in.shape}, {self.raw_out.shape}: "
+                                 f"expected ({n_in},), ({n_out},)")
         # Native iteration order of the bodies in the space, mapped to ours.
-        pb.get_space_bodies(space, pb.BodyFields.BODY_ID, self._read_buf)
-        ids = np.frombuffer(memoryview(self._read_buf.int_buf()).cast("B"), dtype=np.uintp).copy()
-        self._read_buf.clear()
+        ids_buf = pb.Buffer()
+        pb.get_space_bodies(space, pb.BodyFields.BODY_ID, ids_buf)
+        ids = np.frombuffer(memoryview(ids_buf.int_buf()).cast("B"), dtype=np.uintp).copy()
         order = {b.id: i for i, b in enumerate(self.bodies)}
-        self._native = np.array([order[int(i)] for i in ids])  # native row -> our body index
-        self._ours_to_native = np.argsort(self._native)
-        self.state = np.zeros((len(self.bodies), 7))  # x, y, vx, vy, angle, angular velocity, -
+        native = np.array([order[int(i)] for i in ids])  # native row -> our body index
+        #: Native row of each of our bodies (hull, then wheels 0..7).
+        self.native_row = np.argsort(native).astype(np.int64)
+        self._read_buf = pb.Buffer()
+        self._read_buf.set_float_buf(self.raw_in)
+        self._write_buf = pb.Buffer()
+        self._write_buf.set_float_buf(self.raw_out[: n * lay_w.float_stride])
+        self.state = np.zeros((n, 7))  # x, y, vx, vy, angle, angular velocity, -
+        self._bind_fast_io()
         self.read_state()
 
     # ------------------------------------------------------------------ state I/O
 
+    def _bind_fast_io(self) -> None:
+        """Bind :meth:`fetch` and :meth:`push_and_step` to the C calls behind :mod:`pymunk.batch`.
+
+        ``pymunk.batch.get_space_bodies`` / ``set_space_bodies`` and ``Space.step``
+        spend most of their ~2-3 us per call in Python (a new C struct, enum
+        look-ups, bookkeeping for shapes added during a step). The same C calls with
+        prebuilt structs cost ~0.6 us. This uses pymunk internals (``Space._space``,
+        ``Buffer._float_arr``), so it is checked against the public path here and
+        falls back to it if anything differs; the space never gains or loses bodies,
+        shapes or callbacks after construction, which is what ``Space.step`` guards.
+        """
+        self.fetch = self._fetch_public  # type: ignore[method-assign]
+        self.push_and_step = self._push_and_step_public  # type: ignore[method-assign]
+        try:
+            lib, ffi = pb.lib, pb.ffi
+            space_ptr = self.space._space
+            rd = ffi.new("pmBatchedData *")
+            rd.fields = self._flags_read.value
+            rd.floatArray = self._read_buf._float_arr
+            rd.intArray = self._read_buf._int_arr
+            wd = ffi.new("pmBatchedData *")
+            wd.fields = self._flags_write.value
+            wd.floatArray = self._write_buf._float_arr
+            wd.intArray = self._write_buf._int_arr
+            get_fn = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
+            set_fn = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
+            each, step = lib.cpSpaceEachBody, lib.cpSpaceStep
+            rarr, warr = self._read_buf._float_arr, self._write_buf._float_arr
+        except (AttributeError, TypeError):  # pragma: no cover - a pymunk without these internals
+            return
+        n_w = warr.num
+        keep = (rd, wd)
+
+        def fetch() -> None:
+            rarr.num = 0
+            each(space_ptr, get_fn, keep[0])
+
+        def push_and_step(dt: float) -> None:
+            warr.num = 0
+            each(space_ptr, set_fn, keep[1])
+            warr.num = n_w
+            step(space_ptr, dt)
+
+        self._fetch_public()
+        reference = self.raw_in.copy()
+        self.raw_in[:] = 0.0
+        fetch()
+        same_memory = int(ffi.cast("uintptr_t", rarr.arr)) == self.raw_in.ctypes.data
+        if same_memory and np.array_equal(reference, self.raw_in):
+            self.fetch = fetch  # type: ignore[method-assign]
+            self.push_and_step = push_and_step  # type: ignore[method-assign]
+        else:  # pragma: no cover
+            self.raw_in[:] = reference
+
+    def _fetch_public(self) -> None:
+        self._read_buf.clear()
+        pb.get_space_bodies(self.space, self._flags_read, self._read_buf)
+
+    def _push_and_step_public(self, dt: float) -> None:
+        pb.set_space_bodies(self.space, self._flags_write, self._write_buf)
+        self.space.step(dt)
+
+    def fetch(self) -> None:
+        """Copy every body's position, velocity, angle and spin into :attr:`raw_in`."""
+        self._fetch_public()
+
+    def push_and_step(self, dt: float) -> None:
+        """Set the forces and torques in :attr:`raw_out` on the bodies, then advance pymunk by ``dt`` [s]."""
+        self._push_and_step_public(dt)
+
     def read_state(self) -> npt.NDArray[np.float64]:
         """Read all bodies into :attr:`state` rows (hull first): x, y, vx, vy, angle, omega."""
-        buf = self._read_buf
-        buf.clear()
-        pb.get_space_bodies(self.space, self._flags_read, buf)
-        raw = np.frombuffer(memoryview(buf.float_buf()).cast("B"), dtype=np.float64)
-        lay = self._layout
-        rec = raw.reshape(-1, lay.float_stride)[self._ours_to_native]
-        a = lay[pb.BodyFields.ANGLE][0]
-        p = lay[pb.BodyFields.POSITION][0]
-        v = lay[pb.BodyFields.VELOCITY][0]
-        w = lay[pb.BodyFields.ANGULAR_VELOCITY][0]
-        st = self.state
-        st[:, 0] = rec[:, p]
-        st[:, 1] = rec[:, p + 1]
-        st[:, 2] = rec[:, v]
-        st[:, 3] = rec[:, v + 1]
-        st[:, 4] = rec[:, a]
-        st[:, 5] = rec[:, w]
-        return st
+        self.fetch()
+        _unpack_state(self.raw_in, self.native_row, self.io_layout, self.state)
+        return self.state
 
-    def apply(self, wheel_fx: npt.NDArray[np.float64], wheel_fy: npt.NDArray[np.float64],
-              wheel_torque_forward: npt.NDArray[np.float64], drive_torque: npt.NDArray[np.float64]) -> None:
-        """Set this substep's external forces (world frame, at the wheel centres).
+    def write_state(self, state: npt.NDArray[np.float64]) -> None:
+        """Set positions, velocities, angles and spins of all bodies from ``state`` rows (hull first)."""
+        for b, row in zip(self.bodies, np.asarray(state, dtype=np.float64)):
+            b.position = (float(row[0]), float(row[1]))
+            b.velocity = (float(row[2]), float(row[3]))
+            b.angle = float(row[4])
+            b.angular_velocity = float(row[5])
+        self.read_state()
 
-        Args:
-            wheel_fx, wheel_fy: Soil force on each wheel [N].
-            wheel_torque_forward: Net torque on each wheel in the forward-spin sense [N m]
-                (drive minus soil and hysteresis torques).
-            drive_torque: Drive torque of each wheel [N m]; its reaction acts on the hull.
-        """
-        wr = self._write
-        wr[1:, 0] = wheel_fx
-        wr[1:, 1] = wheel_fy
-        wr[1:, 2] = -wheel_torque_forward  # forward spin is negative angular velocity
-        wr[0, 0] = 0.0
-        wr[0, 1] = 0.0
-        wr[0, 2] = float(np.sum(drive_torque))  # reaction of -(-T) on the hull: nose up under drive
-        native = np.ascontiguousarray(wr[self._native])
-        self._write_buf.set_float_buf(native.ravel())
-        pb.set_space_bodies(self.space, self._flags_write, self._write_buf)
-
-    def step(self, dt: float) -> None:
-        """Advance pymunk by ``dt`` [s]."""
-        self.space.step(dt)
+    def suspension_forces(self) -> npt.NDArray[np.float64]:
+        """Spring-damper force per wheel [N], positive in compression (as the kernel applies it)."""
+        f = np.empty(N_WHEELS)
+        _suspension(self.read_state(), self.suspension, f)
+        return f
 
     # ------------------------------------------------------------------ readings
 
@@ -238,11 +323,72 @@ class Vehicle:
                          for b in self.bodies))
 
     def potential_energy(self) -> float:
-        """Gravity (in the space's gravity field) plus spring energy [J]."""
+        """Gravity (in the space's gravity field) plus suspension spring energy [J]."""
         g = self.space.gravity
         e = -sum(b.mass * (g.x * b.position.x + g.y * b.position.y) for b in self.bodies)
-        for s in self.springs:
-            pa = s.a.local_to_world(s.anchor_a)
-            pb_ = s.b.local_to_world(s.anchor_b)
-            e += 0.5 * s.stiffness * ((pa - pb_).length - s.rest_length) ** 2
+        length = _spring_lengths(self.read_state(), self.suspension)
+        e += float(np.sum(0.5 * self.suspension[:, S_K] * (length - self.suspension[:, S_REST]) ** 2))
         return float(e)
+
+
+def io_sizes() -> tuple[int, int]:
+    """Lengths of a vehicle's read and write records (floats): all bodies, plus a spare margin."""
+    n = N_WHEELS + 1
+    lay = pb.get_body_layout(pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGLE
+                             | pb.BodyFields.ANGULAR_VELOCITY)
+    lay_w = pb.get_body_layout(pb.BodyFields.FORCE | pb.BodyFields.TORQUE)
+    return n * lay.float_stride + _READ_SPARE, n * lay_w.float_stride
+
+
+# Columns of Vehicle.io_layout.
+IO_IN_STRIDE, IO_POSITION, IO_VELOCITY, IO_ANGLE, IO_SPIN, IO_OUT_STRIDE, IO_FORCE, IO_TORQUE = range(8)
+
+
+@nb.njit(cache=True)
+def _unpack_state(raw: npt.NDArray[np.float64], native_row: npt.NDArray[np.int64],
+                  layout: npt.NDArray[np.int64], state: npt.NDArray[np.float64]) -> None:
+    stride = layout[IO_IN_STRIDE]
+    for i in range(native_row.shape[0]):
+        k = native_row[i] * stride
+        state[i, 0] = raw[k + layout[IO_POSITION]]
+        state[i, 1] = raw[k + layout[IO_POSITION] + 1]
+        state[i, 2] = raw[k + layout[IO_VELOCITY]]
+        state[i, 3] = raw[k + layout[IO_VELOCITY] + 1]
+        state[i, 4] = raw[k + layout[IO_ANGLE]]
+        state[i, 5] = raw[k + layout[IO_SPIN]]
+
+
+@nb.njit(cache=True)
+def spring_geometry(hull: npt.NDArray[np.float64], wheel: npt.NDArray[np.float64],
+                    susp: npt.NDArray[np.float64]) -> tuple[float, float, float, float, float, float]:
+    """Anchor offset from the hull CG (rx, ry) [m], unit vector anchor -> wheel (nx, ny),
+    length [m] and lengthening rate [m/s] of one suspension spring."""
+    c = math.cos(hull[4])
+    s = math.sin(hull[4])
+    rx = c * susp[S_X] - s * susp[S_Y]
+    ry = s * susp[S_X] + c * susp[S_Y]
+    dx = wheel[0] - (hull[0] + rx)
+    dy = wheel[1] - (hull[1] + ry)
+    length = math.sqrt(dx * dx + dy * dy)
+    nx = dx / length if length > 0.0 else 0.0
+    ny = dy / length if length > 0.0 else -1.0
+    # Velocity of the anchor point: v_hull + omega x r.
+    vax = hull[2] - hull[5] * ry
+    vay = hull[3] + hull[5] * rx
+    rate = (wheel[2] - vax) * nx + (wheel[3] - vay) * ny
+    return rx, ry, nx, ny, length, rate
+
+
+@nb.njit(cache=True)
+def _suspension(state: npt.NDArray[np.float64], susp: npt.NDArray[np.float64], out: npt.NDArray[np.float64]) -> None:
+    for w in range(susp.shape[0]):
+        _, _, _, _, length, rate = spring_geometry(state[0], state[w + 1], susp[w])
+        out[w] = susp[w, S_K] * (susp[w, S_REST] - length) - susp[w, S_C] * rate
+
+
+@nb.njit(cache=True)
+def _spring_lengths(state: npt.NDArray[np.float64], susp: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    out = np.empty(susp.shape[0])
+    for w in range(susp.shape[0]):
+        out[w] = spring_geometry(state[0], state[w + 1], susp[w])[4]
+    return out

@@ -59,7 +59,7 @@ def contact_elastic_energy(sim: Simulation, dy: float = 2e-4) -> float:
     veh = sim.vehicle
     state0 = veh.read_state().copy()
     saved = (sim.wheel_state.copy(), sim.memory.compaction.copy(), sim.out.copy(), sim.extra.copy(),
-             sim.force.copy(), sim.time, sim.energy_drive)
+             sim.force.copy(), sim.storage.scalars[sim.slot].copy(), sim.storage.raw_out[sim.slot].copy())
 
     def restore() -> None:
         sim.wheel_state[:] = saved[0]
@@ -67,16 +67,16 @@ def contact_elastic_energy(sim: Simulation, dy: float = 2e-4) -> float:
         sim.out[:] = saved[2]
         sim.extra[:] = saved[3]
         sim.force[:] = saved[4]
-        sim.time, sim.energy_drive = saved[5], saved[6]
+        sim.storage.scalars[sim.slot] = saved[5]
+        sim.storage.raw_out[sim.slot] = saved[6]
 
-    lifted = state0.copy()
-    veh.read_state = lambda: lifted  # type: ignore[method-assign]
-    veh.apply = lambda *args: None  # type: ignore[method-assign]
-    veh.step = lambda dt: None  # type: ignore[method-assign]
+    count = int(sim.storage.count[sim.slot])
+    veh.push_and_step = lambda dt: None  # type: ignore[method-assign]
     try:
         def loads(lift: float, wheel_state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            lifted[:] = state0
+            lifted = state0.copy()
             lifted[1:, 1] += lift
+            veh.write_state(lifted)
             restore()
             sim.wheel_state[:] = wheel_state
             sim.substep()
@@ -95,9 +95,10 @@ def contact_elastic_energy(sim: Simulation, dy: float = 2e-4) -> float:
             total += 0.5 * float(np.sum(prev + cur)) * dy
             prev = cur
     finally:
-        del veh.read_state, veh.apply, veh.step
+        veh._bind_fast_io()
+        veh.write_state(state0)
         restore()
-        veh.read_state()
+        sim.storage.count[sim.slot] = count
     return total
 
 
@@ -375,3 +376,59 @@ def test_bad_parameters_raise_with_the_value() -> None:
     tq[3] = np.nan
     with pytest.raises(ValueError, match="nan"):
         sim.step(tq)
+
+
+# --------------------------------------------------------------------------- placement and the physics step
+
+
+@pytest.mark.parametrize("terrain_name", TERRAINS)
+@pytest.mark.parametrize("gvw_klb", [24, 32])
+def test_placement_is_static_equilibrium_without_settling(terrain_name: str, gvw_klb: float) -> None:
+    """Reset places the vehicle at static equilibrium: with no settling at all the soil
+    already carries m g (within 0.1 %), and in the next 0.5 s no body moves faster
+    than 2 mm/s (measured: 1e-5 of m g; 0.7 mm/s at 32 klb on dry sand)."""
+    sim = make_sim(terrain_name, gvw_klb, settle_time=0.0)
+    weight = sim.vehicle_params.gross_mass * G
+    assert float(np.sum(sim.wheel_load)) == pytest.approx(weight, rel=1e-3)
+    peak = 0.0
+    for _ in range(SUBSTEPS_PER_S // 2):
+        sim.substep()
+        peak = max(peak, float(np.max(np.abs(sim.vehicle.read_state()[:, 2:4]))))
+    assert peak < 2e-3, f"a body reached {peak:.4g} m/s after placement"
+
+
+def test_default_physics_step_is_within_one_percent_of_a_fine_step() -> None:
+    """The accuracy study's criterion (``python -m softsoil_env.accuracy``): the paper's
+    40-s stepped run on lean clay (the stiffest case) at the default step is within 1 %
+    of 1/8 of that step with 4x the solver iterations, in distance, final speed, DP/GVW
+    and sinkage (measured: 0.02 %). At 10 ms it is not (6 % in DP, 38 % in sinkage),
+    so the test can fail."""
+    from softsoil_env import accuracy
+
+    default = SimulationParams()
+    base = accuracy.Setting(default.physics_dt, default.solver_iterations)
+    fine = accuracy.Setting(default.physics_dt / 8, 4 * default.solver_iterations)
+    ref, got = accuracy.run("lean_clay", fine), accuracy.run("lean_clay", base)
+    for key in accuracy.JUDGED:
+        assert accuracy.relative_error(got[key], ref[key]) <= accuracy.TOLERANCE, \
+            f"{key}: {got[key]:.6g} at the default step vs {ref[key]:.6g} at the fine step"
+
+
+def test_step_cost_does_not_depend_on_course_length_or_progress() -> None:
+    """Fixed-size storage: the soil memory is allocated once per course, and neither it,
+    the position history nor any other array grows as an episode goes on, so step
+    10,000 costs what step 10 costs (``python -m softsoil_env.benchmark --scaling``
+    times it)."""
+    from softsoil_env.env import SoftSoilEnv
+
+    env = SoftSoilEnv(course_length=1000.0, time_limit=1e6, stuck_min_time=1e3)
+    env.reset(seed=0)
+    batch = env._batch
+    sizes0 = {k: v.nbytes for k, v in vars(batch.storage).items() if isinstance(v, np.ndarray)}
+    hist0 = batch.history.nbytes
+    a = np.full(8, 0.1, dtype=np.float32)
+    for _ in range(2000):
+        env.step(a)
+    sizes = {k: v.nbytes for k, v in vars(batch.storage).items() if isinstance(v, np.ndarray)}
+    assert sizes == sizes0 and batch.history.nbytes == hist0
+    assert env.sim.time == pytest.approx(100.0)

@@ -1,0 +1,245 @@
+"""Episodes of several environments advanced together: the engine of both envs.
+
+:class:`EpisodeBatch` holds ``n`` episodes in the rows of one
+:class:`~softsoil_env.simulation.SimStorage`. A control step of any subset of them
+runs, per physics substep, one pymunk read per vehicle, one compiled kernel call for
+all their wheels (:func:`~softsoil_env.simulation.substep_kernel`) and one pymunk
+write-and-step per vehicle; then one compiled call (:func:`task_step`) computes every
+observation, reward term and episode-end flag. :class:`~softsoil_env.env.SoftSoilEnv`
+is a batch of one; :class:`~softsoil_env.vector_env.SoftSoilVectorEnv` a batch of
+many. Each episode's arithmetic does not depend on the others, so an episode in a
+batch is bit-identical to the same episode on its own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numba as nb
+import numpy as np
+import numpy.typing as npt
+
+from . import soil_tire as st
+from .params import G
+from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation, substep_kernel, substep_kernel_parallel
+from .task import OBS_SIZE, observation_bounds, stuck_window
+from .vehicle import N_WHEELS, _unpack_state
+
+if TYPE_CHECKING:
+    from .env import SoftSoilEnv
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+#: Batches of at least this many stepping episodes share the wheel kernel among numba's
+#: threads (``NUMBA_NUM_THREADS``, default one per core); the results are the same.
+PARALLEL_MIN_SLOTS = 8
+# Columns of EpisodeBatch.terms and .flags.
+T_PROGRESS, T_SLIP, T_ENERGY = range(3)
+F_REACHED, F_STUCK, F_PITCHED = range(3)
+# Entries of the task parameter vector.
+(P_PROGRESS_W, P_SLIP_THR, P_SLIP_W, P_ENERGY_W, P_STUCK_MIN_T, P_STUCK_DIST, P_STUCK_DEPTH,
+ P_PITCH_LIMIT) = range(8)
+
+
+class EpisodeBatch:
+    """Episodes of ``envs`` (same configuration), one storage slot each.
+
+    Args:
+        envs: The environments whose episodes run here (they draw each episode's
+            vehicle, soil and course); all must share time step, action mode, course
+            length and reward settings.
+    """
+
+    def __init__(self, envs: Sequence[SoftSoilEnv]) -> None:
+        self.envs = list(envs)
+        e0 = self.envs[0]
+        n = len(self.envs)
+        self.n = n
+        self.params = e0.sim_params
+        self.substeps = self.params.substeps
+        self.storage = SimStorage(n, e0.n_cells, e0.max_segments)
+        self.sims: list[Simulation | None] = [None] * n
+        rp = e0.reward_params
+        self.window = stuck_window(rp, self.params.control_dt)
+        self.task = np.array([rp.progress_weight, rp.slip_threshold, rp.slip_weight, rp.energy_weight,
+                              rp.stuck_min_time, rp.stuck_distance, rp.stuck_depth, rp.pitch_limit])
+        self.history = np.zeros((n, self.window + 1))
+        self.history_len = np.zeros(n, dtype=np.int64)
+        self.x_prev = np.zeros(n)
+        self.e_prev = np.zeros(n)
+        self.static_load = np.ones(n)
+        self.weight = np.ones(n)
+        self.course_end = np.zeros(n)
+        self.radius = np.ones(n)
+        self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
+        self.terms = np.zeros((n, 3))
+        self.flags = np.zeros((n, 3), dtype=np.bool_)
+        self.low, self.high = observation_bounds()
+        self.all_slots = np.arange(n, dtype=np.int64)
+        self.max_torque = e0.max_torque
+        self.action_mode = e0.action_mode
+        self.n_actions = {"per_wheel": N_WHEELS, "per_axle": N_WHEELS // 2, "shared": 1}[self.action_mode]
+        self._kernel_args = self.storage.kernel_args(self.params)
+
+    def begin(self, slot: int, sim: Simulation) -> None:
+        """Start slot ``slot``'s episode on ``sim`` (built in that slot) and compute its observation."""
+        if sim.storage is not self.storage or sim.slot != slot:
+            raise ValueError(f"simulation in slot {sim.slot} of another storage: expected slot {slot} of this batch")
+        self.sims[slot] = sim
+        vp = sim.vehicle_params
+        self.weight[slot] = vp.gross_mass * G
+        self.static_load[slot] = self.weight[slot] / N_WHEELS
+        self.course_end[slot] = sim.course.end
+        self.radius[slot] = vp.tire.radius
+        self.history[slot, 0] = sim.position
+        self.history_len[slot] = 1
+        self.x_prev[slot] = sim.position
+        self.e_prev[slot] = sim.energy_drive
+        self.terms[slot] = 0.0
+        self.flags[slot] = False
+        s = self.storage
+        observe_slots(np.array([slot], dtype=np.int64), s.state, s.extra, s.out, s.wheel_state, self.static_load,
+                      self.low, self.high, self.obs)
+
+    def torques(self, actions: npt.ArrayLike, n: int) -> FloatArray:
+        """Drive torques [N m], shape (n, 8), from ``n`` actions in [-1, 1] (clipped).
+
+        Raises:
+            ValueError: a wrong shape, or NaN or infinite actions.
+        """
+        a = np.asarray(actions, dtype=np.float64)
+        k = self.n_actions
+        if a.shape != (n, k) and not (n == 1 and a.shape == (k,)):
+            raise ValueError(f"actions of shape {a.shape}: expected {(n, k) if n > 1 else (k,)}")
+        out = np.empty((n, N_WHEELS))
+        if not _scale_actions(a.reshape(n, k), self.max_torque, out):
+            raise ValueError(f"actions = {a!r}: expected finite values in [-1, 1]")
+        return out
+
+    def advance(self, slots: IntArray, torques: FloatArray) -> None:
+        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order)."""
+        s = self.storage
+        s.drive_torque[slots] = torques
+        vehicles = [sim.vehicle for sim in (self.sims[i] for i in slots) if sim is not None]
+        fetches = [v.fetch for v in vehicles]
+        pushes = [v.push_and_step for v in vehicles]
+        args, p, dt = self._kernel_args, self.params, self.params.physics_dt
+        kernel = substep_kernel_parallel if len(slots) >= PARALLEL_MIN_SLOTS and nb.get_num_threads() > 1 \
+            else substep_kernel
+        for _ in range(self.substeps):
+            for f in fetches:
+                f()
+            kernel(slots, *args)
+            for push in pushes:
+                push(dt)
+        s.count[slots] += self.substeps
+        for f in fetches:
+            f()
+        task_step(slots, s.raw_in, s.native_row, s.io_layout, s.state, s.extra, s.out, s.wheel_state, s.scalars,
+                  s.count, p.physics_dt, self.static_load, self.weight, self.course_end, self.radius, self.history,
+                  self.history_len, self.x_prev, self.e_prev, self.task, self.low, self.high, self.obs,
+                  self.terms, self.flags)
+
+    def rewards(self, slots: IntArray) -> FloatArray:
+        """Reward of the last step of each slot: the sum of its terms."""
+        t = self.terms[slots]
+        return t[:, T_PROGRESS] + t[:, T_SLIP] + t[:, T_ENERGY]
+
+    def times(self, slots: IntArray) -> FloatArray:
+        """Time into each episode [s]."""
+        return self.storage.count[slots].astype(np.float64) * self.params.physics_dt
+
+
+@nb.njit(cache=True)
+def _scale_actions(a: FloatArray, max_torque: float, out: FloatArray) -> bool:
+    """Clip actions to [-1, 1] and scale by ``max_torque`` into per-wheel torques; False on NaN/inf.
+
+    8 actions are per wheel, 4 per axle (both wheels), 1 shared by all wheels.
+    """
+    k = a.shape[1]
+    per = N_WHEELS // k
+    for e in range(a.shape[0]):
+        for i in range(k):
+            x = a[e, i]
+            if not math.isfinite(x):
+                return False
+            t = min(max(x, -1.0), 1.0) * max_torque
+            for w in range(i * per, (i + 1) * per):
+                out[e, w] = t
+    return True
+
+
+@nb.njit(cache=True)
+def observe_slots(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatArray, wheel_state: FloatArray,
+                  static_load: FloatArray, low: npt.NDArray[np.float32], high: npt.NDArray[np.float32],
+                  obs: npt.NDArray[np.float32]) -> None:
+    """Observation rows (see :data:`~softsoil_env.task.OBSERVATION_LAYOUT`) of ``slots``, clipped to the bounds."""
+    n = N_WHEELS
+    for j in range(slots.shape[0]):
+        e = slots[j]
+        o = obs[e]
+        for w in range(n):
+            o[w] = extra[e, w, W_SLIP]
+            o[n + w] = out[e, w, st.O_SINKAGE]
+            o[2 * n + w] = extra[e, w, W_SPIN] * wheel_state[e, w, 1]
+            o[3 * n + w] = out[e, w, st.O_DEFLECTION]
+            o[4 * n + w] = out[e, w, st.O_LOAD] / static_load[e]
+        o[5 * n] = state[e, 0, 2]
+        o[5 * n + 1] = state[e, 0, 4]
+        o[5 * n + 2] = state[e, 0, 5]
+        for k in range(o.shape[0]):
+            o[k] = min(max(o[k], low[k]), high[k])
+
+
+@nb.njit(cache=True)
+def task_step(slots: IntArray, raw_in: FloatArray, native_row: IntArray, io_layout: IntArray, state: FloatArray,
+              extra: FloatArray, out: FloatArray, wheel_state: FloatArray, scalars: FloatArray, count: IntArray,
+              physics_dt: float, static_load: FloatArray, weight: FloatArray, course_end: FloatArray,
+              radius: FloatArray, history: FloatArray, history_len: IntArray, x_prev: FloatArray,
+              e_prev: FloatArray, task: FloatArray, low: npt.NDArray[np.float32],
+              high: npt.NDArray[np.float32], obs: npt.NDArray[np.float32], terms: FloatArray,
+              flags: npt.NDArray[np.bool_]) -> None:
+    """After a control step of ``slots``: body states, observations, reward terms and episode-end flags.
+
+    Reward terms (:mod:`~softsoil_env.task`): progress of the first axle times its
+    weight; minus the slip weight times the mean over wheels of
+    ``max(|slip| - threshold, 0)``; minus the energy weight times the positive drive
+    work of the step per newton of weight. Flags: reached the course end; immobilised
+    (less than ``stuck_distance`` in the last ``stuck_time`` after ``stuck_min_time``, or
+    mean wheel depth past ``stuck_depth`` radii); pitched past the limit.
+    """
+    for j in range(slots.shape[0]):
+        e = slots[j]
+        _unpack_state(raw_in[e], native_row[e], io_layout[e], state[e])
+    observe_slots(slots, state, extra, out, wheel_state, static_load, low, high, obs)
+    window = history.shape[1] - 1
+    for j in range(slots.shape[0]):
+        e = slots[j]
+        x = state[e, 1, 0]
+        energy = scalars[e, SC_ENERGY]
+        excess = 0.0
+        depth = 0.0
+        for w in range(N_WHEELS):
+            excess += max(abs(extra[e, w, W_SLIP]) - task[P_SLIP_THR], 0.0)
+            depth += out[e, w, st.O_DEPTH]
+        terms[e, T_PROGRESS] = task[P_PROGRESS_W] * (x - x_prev[e])
+        terms[e, T_SLIP] = -task[P_SLIP_W] * (excess / N_WHEELS)
+        terms[e, T_ENERGY] = -task[P_ENERGY_W] * max(energy - e_prev[e], 0.0) / weight[e]
+        x_prev[e] = x
+        e_prev[e] = energy
+        # Position history: a ring of window + 1 entries, the newest at index len - 1 (mod).
+        k = history_len[e]
+        history[e, k % (window + 1)] = x
+        history_len[e] = k + 1
+        time = count[e] * physics_dt
+        crawling = False
+        if time >= task[P_STUCK_MIN_T] and k + 1 > window:
+            oldest = history[e, (k - window) % (window + 1)]
+            crawling = x - oldest < task[P_STUCK_DIST]
+        sunk = depth / N_WHEELS > task[P_STUCK_DEPTH] * radius[e]
+        flags[e, F_REACHED] = x >= course_end[e]
+        flags[e, F_STUCK] = crawling or sunk
+        flags[e, F_PITCHED] = abs(state[e, 0, 4]) > task[P_PITCH_LIMIT]

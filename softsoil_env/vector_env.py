@@ -1,0 +1,243 @@
+"""The native batched environment: ``gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=N)``.
+
+:class:`SoftSoilVectorEnv` advances all its sub-environments together: at each physics
+substep one compiled kernel call evaluates the wheels of every vehicle, and one
+compiled call per control step computes every observation, reward and episode end
+(see :mod:`softsoil_env.batch`). Sub-environment i, reset with seed ``s + i``, follows
+the same trajectory, bit for bit, as ``gym.make(id)`` reset with seed ``s + i`` and
+given the same actions, including its later episodes (reset without a seed).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .batch import F_PITCHED, F_REACHED, F_STUCK, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch
+from .env import SoftSoilEnv
+from .params import ParameterError
+from .simulation import SC_ENERGY, W_DRIVE, W_SLIP
+from .soil_tire import O_DEFLECTION, O_DEPTH, O_DRAWBAR, O_LOAD, O_SINKAGE
+
+ObsArray = npt.NDArray[np.float32]
+
+
+class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
+    """``num_envs`` copies of :class:`~softsoil_env.env.SoftSoilEnv`, advanced together.
+
+    Args:
+        num_envs: Number of sub-environments (>= 1).
+        autoreset_mode: Gymnasium's autoreset mode (``metadata["autoreset_mode"]``):
+            ``NEXT_STEP`` (default): the step after an episode ends resets that
+            sub-environment and returns its first observation, with reward 0 and
+            ``terminated = truncated = False``; ``SAME_STEP``: the sub-environment is
+            reset in the step that ends it, the returned observation is the new
+            episode's first, and ``info["final_obs"]`` / ``info["final_info"]`` hold
+            the last ones (masked by ``info["_final_obs"]``); ``DISABLED``: nothing is
+            reset automatically; call ``reset(options={"reset_mask": mask})``.
+        max_episode_steps: Truncate after this many steps (``gym.make_vec`` passes the
+            id's 800); ``None`` = the env's own ``time_limit`` only.
+        render_mode: ``None`` or ``"rgb_array"`` (a tuple of frames, one per sub-env).
+        **kwargs: The arguments of :class:`~softsoil_env.env.SoftSoilEnv`.
+
+    ``info`` is a dict of arrays over the sub-environments, with the single env's keys
+    (``position_m``, ``slip`` of shape (num_envs, 8), ...) and Gymnasium's ``_key``
+    masks.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs: Any) -> None:
+        if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
+            raise ParameterError(f"num_envs = {num_envs!r}: expected an integer >= 1")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ParameterError(f"autoreset_mode = {autoreset_mode!r}: expected one of "
+                                 f"{[m.value for m in AutoresetMode]}") from None
+        if max_episode_steps is not None and not (isinstance(max_episode_steps, int) and max_episode_steps >= 1):
+            raise ParameterError(f"max_episode_steps = {max_episode_steps!r}: expected None or an integer >= 1")
+        if render_mode not in (None, "rgb_array"):
+            raise ParameterError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
+        self.num_envs = int(num_envs)
+        self.envs = [SoftSoilEnv(render_mode=render_mode, **kwargs) for _ in range(self.num_envs)]
+        self.batch = EpisodeBatch(self.envs)
+        self.autoreset_mode = mode
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "autoreset_mode": mode, "render_fps": self.envs[0].metadata["render_fps"]}
+        self.single_observation_space = self.envs[0].observation_space
+        self.single_action_space = self.envs[0].action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.time_limit = self.envs[0].time_limit
+        self._steps = np.zeros(self.num_envs, dtype=np.int64)
+        self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._started = False
+        self._all = self.batch.all_slots
+
+    # ------------------------------------------------------------------ episodes
+
+    def _begin(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+        env = self.envs[i]
+        gym.Env.reset(env, seed=seed)  # seeds the sub-env's generator exactly as SoftSoilEnv.reset does
+        env.sim = env._start_episode(self.batch.storage, i, options)
+        self.batch.begin(i, env.sim)
+        self._steps[i] = 0
+        self._needs_reset[i] = False
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[ObsArray, dict[str, Any]]:
+        """Reset every sub-environment (or those in ``options["reset_mask"]``).
+
+        Args:
+            seed: ``None``; an integer ``s`` (sub-env i gets ``s + i``); or one seed per sub-env.
+            options: The single env's reset options (``gvw_klb``, ``initial_speed``,
+                ``soil_scatter``) for every reset sub-env, and ``reset_mask`` (bool
+                array over the sub-envs).
+        """
+        opts = dict(options or {})
+        mask = opts.pop("reset_mask", None)
+        if mask is None:
+            idx = self._all
+        else:
+            m = np.asarray(mask)
+            if m.shape != (self.num_envs,) or m.dtype != np.bool_:
+                raise ParameterError(f"reset_mask of shape {m.shape} and dtype {m.dtype}: expected "
+                                     f"({self.num_envs},) bool")
+            idx = np.flatnonzero(m)
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ParameterError(f"{len(seeds)} seeds: expected {self.num_envs} (one per sub-env) or one integer")
+        if not self._started and len(idx) < self.num_envs:
+            raise gym.error.ResetNeeded("the first reset() must reset every sub-env (no reset_mask)")
+        for i in idx:
+            self._begin(int(i), seeds[int(i)], opts or None)
+        self._started = True
+        return self.batch.obs.copy(), self._infos(np.zeros(self.num_envs, dtype=np.bool_))
+
+    def step(self, actions: npt.ArrayLike) -> tuple[ObsArray, npt.NDArray[np.float64], npt.NDArray[np.bool_],
+                                                    npt.NDArray[np.bool_], dict[str, Any]]:
+        if not self._started:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        batch = self.batch
+        torques = batch.torques(actions, self.num_envs)
+        n = self.num_envs
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=np.bool_)
+        truncated = np.zeros(n, dtype=np.bool_)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
+            resetting = np.flatnonzero(self._needs_reset)
+            active = np.flatnonzero(~self._needs_reset)
+        else:
+            active, resetting = self._all, self._all[:0]
+        if len(active):
+            batch.advance(active, torques[active])
+            self._steps[active] += 1
+            rewards[active] = batch.rewards(active)
+            f = batch.flags[active]
+            term = f[:, F_REACHED] | f[:, F_STUCK] | f[:, F_PITCHED]
+            limit = batch.times(active) >= self.time_limit - 1e-9
+            if self.max_episode_steps is not None:
+                limit |= self._steps[active] >= self.max_episode_steps
+            terminated[active] = term
+            truncated[active] = limit & ~term
+        for i in resetting:
+            self._begin(int(i), None, None)
+        done = terminated | truncated
+        final: tuple[ObsArray, dict[str, Any]] | None = None
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
+            final = (batch.obs.copy(), self._infos(done))
+            for i in np.flatnonzero(done):
+                self._begin(int(i), None, None)
+        elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            self._needs_reset = done.copy()
+        infos = self._infos(~np.isin(self._all, resetting) if len(resetting) else None)
+        if final is not None:
+            final_obs = np.full(n, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = final[0][i]
+            infos["final_obs"] = final_obs
+            infos["_final_obs"] = done
+            infos["final_info"] = final[1]
+            infos["_final_info"] = done
+        return batch.obs.copy(), rewards, terminated, truncated, infos
+
+    def _infos(self, stepped: npt.NDArray[np.bool_] | None) -> dict[str, Any]:
+        """Info arrays over the sub-envs (the single env's keys), each with an all-True ``_key`` mask.
+
+        ``stepped``: the sub-envs whose reward terms and flags are from a step just taken
+        (others, just reset, report zeros); ``None`` = all.
+        """
+        b = self.batch
+        s = b.storage
+        n = self.num_envs
+        terms = b.terms.copy()
+        flags = b.flags.copy()
+        if stepped is not None:
+            terms[~stepped] = 0.0
+            flags[~stepped] = False
+        x = s.state[:, 1, 0].copy()
+        sims = [env.sim for env in self.envs]
+        terrain = np.empty(n, dtype=object)
+        for i, sim in enumerate(sims):
+            c = sim.course  # type: ignore[union-attr]
+            terrain[i] = c.segments[0 if len(c.segments) == 1 else c.segment_at(float(x[i]))].terrain.name
+        info: dict[str, Any] = {
+            "reward_progress": terms[:, T_PROGRESS],
+            "reward_slip": terms[:, T_SLIP],
+            "reward_energy": terms[:, T_ENERGY],
+            "time_s": b.times(self._all),
+            "position_m": x,
+            "speed_mps": s.state[:, 0, 2].copy(),
+            "pitch_rad": s.state[:, 0, 4].copy(),
+            "gvw_klb": np.array([sim.vehicle_params.gross_weight_klb for sim in sims]),  # type: ignore[union-attr]
+            "terrain": terrain,
+            "slip": s.extra[:, :, W_SLIP].copy(),
+            "sinkage_m": s.out[:, :, O_SINKAGE].copy(),
+            "depth_m": s.out[:, :, O_DEPTH].copy(),
+            "tire_deflection_m": s.out[:, :, O_DEFLECTION].copy(),
+            "load_N": s.out[:, :, O_LOAD].copy(),
+            "drawbar_pull_N": s.out[:, :, O_DRAWBAR].copy(),
+            "torque_Nm": s.extra[:, :, W_DRIVE].copy(),
+            "mean_slip": s.extra[:, :, W_SLIP].mean(axis=1),
+            "mean_sinkage_m": s.out[:, :, O_DEPTH].mean(axis=1),
+            "drive_energy_J": s.scalars[:, SC_ENERGY].copy(),
+            "reached_goal": flags[:, F_REACHED],
+            "immobilised": flags[:, F_STUCK],
+            "pitched_over": flags[:, F_PITCHED],
+        }
+        mask = np.ones(n, dtype=np.bool_)
+        for key in list(info):
+            info[f"_{key}"] = mask
+        return info
+
+    # ------------------------------------------------------------------ rendering
+
+    def render(self) -> tuple[npt.NDArray[np.uint8], ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if not self._started:
+            raise gym.error.ResetNeeded("call reset() before render()")
+        return tuple(env.render() for env in self.envs)  # type: ignore[misc]
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for env in self.envs:
+            env.close()
+
+    def __repr__(self) -> str:
+        return f"SoftSoilVectorEnv(num_envs={self.num_envs}, autoreset_mode={self.autoreset_mode.value})"
+

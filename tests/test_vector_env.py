@@ -1,0 +1,214 @@
+"""The native batched env (``gym.make_vec``) and its stable-baselines3 adapter.
+
+The batched env must be the single env, several at a time: the same trajectories,
+bit for bit, for the same seeds and actions, through episode ends and autoresets
+(Gymnasium's NEXT_STEP and SAME_STEP semantics), with large batches computed by the
+threaded kernel; and it must refuse bad input clearly.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import softsoil_env  # noqa: F401
+from softsoil_env.params import ParameterError
+from softsoil_env.vector_env import SoftSoilVectorEnv
+
+SHORT = {"time_limit": 1.5}  # 30 steps: several episodes in a short run
+
+
+def single_rollout(env_id: str, seed: int, actions: np.ndarray, **kwargs) -> list[tuple]:
+    """The single env driven by ``actions``, reset without a seed after each episode end
+    (at the next action, as NEXT_STEP autoreset does): (obs, reward, terminated, truncated) per step."""
+    env = gym.make(env_id, **kwargs)
+    obs, _ = env.reset(seed=seed)
+    rows = [(obs, 0.0, False, False)]
+    done = False
+    for a in actions:
+        if done:
+            obs, _ = env.reset()
+            rows.append((obs, 0.0, False, False))
+            done = False
+        else:
+            obs, r, term, trunc, _ = env.step(a)
+            rows.append((obs, r, term, trunc))
+            done = term or trunc
+    env.close()
+    return rows
+
+
+@pytest.mark.parametrize("env_id,n", [("SoftSoil/LAV8x8-v0", 3), ("SoftSoil/LAV8x8-Mixed-v0", 9)])
+def test_batched_env_replays_single_envs_bit_for_bit(env_id: str, n: int) -> None:
+    """Sub-env i of make_vec(seed=s) is gym.make reset with s + i: same observations,
+    rewards and episode ends at every step, across NEXT_STEP autoresets. With 9
+    sub-envs the threaded kernel runs; with 3 the serial one."""
+    rng = np.random.default_rng(3)
+    steps = 75
+    actions = rng.uniform(-0.3, 1.0, size=(steps, n, 8)).astype(np.float32)
+    venv = gym.make_vec(env_id, num_envs=n, **SHORT)
+    assert isinstance(venv.unwrapped, SoftSoilVectorEnv), "make_vec did not use the vector_entry_point"
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs, _ = venv.reset(seed=100)
+    batched = [(obs.copy(), np.zeros(n), np.zeros(n, bool), np.zeros(n, bool))]
+    for a in actions:
+        o, r, te, tr, _ = venv.step(a)
+        batched.append((o.copy(), r.copy(), te.copy(), tr.copy()))
+    ends = sum(int(np.sum(te | tr)) for _, _, te, tr in batched)
+    assert ends >= n, f"only {ends} episode ends in {steps} steps: the autoreset path was not exercised"
+    for i in range(n):
+        single = single_rollout(env_id, 100 + i, actions[:, i], **SHORT)
+        for t, (s_row, b_row) in enumerate(zip(single, batched)):
+            assert np.array_equal(s_row[0], b_row[0][i]), f"env {i}, step {t}: observations differ"
+            assert s_row[1] == b_row[1][i], f"env {i}, step {t}: reward {b_row[1][i]!r} vs single {s_row[1]!r}"
+            assert (s_row[2], s_row[3]) == (b_row[2][i], b_row[3][i]), f"env {i}, step {t}: episode end differs"
+
+
+def test_same_step_autoreset_reports_the_final_observation() -> None:
+    """SAME_STEP: the step that ends an episode returns the next episode's first
+    observation, and info["final_obs"] holds the last one, as the single env saw it."""
+    n = 2
+    actions = np.full((40, n, 8), 0.5, dtype=np.float32)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, **SHORT)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    venv.reset(seed=5)
+    env = gym.make("SoftSoil/LAV8x8-v0", **SHORT)
+    env.reset(seed=5)
+    seen = 0
+    for a in actions:
+        o, _, te, tr, info = venv.step(a)
+        so, _, ste, str_, _ = env.step(a[0])
+        assert (te[0], tr[0]) == (ste, str_)
+        if ste or str_:
+            seen += 1
+            assert info["_final_obs"][0]
+            assert np.array_equal(info["final_obs"][0], so), "final_obs is not the episode's last observation"
+            first, _ = env.reset()
+            assert np.array_equal(o[0], first), "the returned observation is not the new episode's first"
+        else:
+            assert np.array_equal(o[0], so)
+    assert seen >= 1
+
+
+def test_disabled_autoreset_resets_only_the_masked_envs() -> None:
+    venv = SoftSoilVectorEnv(num_envs=3, autoreset_mode="Disabled", **SHORT)
+    venv.reset(seed=1)
+    for _ in range(20):
+        venv.step(np.full((3, 8), 0.5, dtype=np.float32))
+    moved = venv.batch.storage.state[:, 1, 0].copy()
+    venv.reset(options={"reset_mask": np.array([False, True, False])})
+    x = venv.batch.storage.state[:, 1, 0]
+    assert x[0] == moved[0] and x[2] == moved[2], "unmasked sub-envs were reset"
+    assert abs(x[1]) < 0.01 < 0.2 < moved[1], f"the masked sub-env was not reset: x = {x[1]:.3f} m"
+
+
+def test_batched_env_is_deterministic_and_seeds_matter() -> None:
+    def run(seed: int) -> np.ndarray:
+        venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v0", num_envs=2)
+        venv.reset(seed=seed)
+        for _ in range(20):
+            o, *_ = venv.step(np.full((2, 8), 0.7, dtype=np.float32))
+        return o
+    a, b, c = run(9), run(9), run(10)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"num_envs": 0}, "num_envs"),
+    ({"num_envs": 2, "autoreset_mode": "sometimes"}, "autoreset_mode"),
+    ({"num_envs": 2, "max_episode_steps": 0}, "max_episode_steps"),
+    ({"num_envs": 2, "render_mode": "human"}, "render_mode"),
+])
+def test_bad_batched_env_arguments_raise(kwargs: dict, needle: str) -> None:
+    with pytest.raises(ParameterError, match=needle):
+        SoftSoilVectorEnv(**kwargs)
+
+
+def test_bad_batched_actions_raise() -> None:
+    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=2)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((3, 8)))
+    bad = np.zeros((2, 8))
+    bad[1, 3] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        venv.step(bad)
+    with pytest.raises(ParameterError, match="seeds"):
+        venv.reset(seed=[1, 2, 3])
+
+
+def test_batched_info_matches_the_single_env() -> None:
+    """The info arrays carry the single env's keys and values."""
+    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=2)
+    venv.reset(seed=4)
+    env = gym.make("SoftSoil/LAV8x8-v0")
+    env.reset(seed=4)
+    a = np.full((2, 8), 0.6, dtype=np.float32)
+    for _ in range(10):
+        *_, info = venv.step(a)
+        *_, sinfo = env.step(a[0])
+    for key, value in sinfo.items():
+        assert key in info and info[f"_{key}"].all(), key
+        if isinstance(value, str):
+            assert info[key][0] == value
+        else:
+            np.testing.assert_array_equal(info[key][0], value, err_msg=key)
+
+
+def test_sb3_adapter_matches_the_single_env_and_trains() -> None:
+    """SB3 VecEnv: dones = terminated | truncated, terminal_observation is the single
+    env's last observation, TimeLimit.truncated on time-outs; PPO runs on it."""
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    from softsoil_env.sb3 import SB3VecEnv
+
+    venv = SB3VecEnv("SoftSoil/LAV8x8-v0", n_envs=2, seed=7, **SHORT)
+    obs = venv.reset()
+    env = gym.make("SoftSoil/LAV8x8-v0", **SHORT)
+    sobs, _ = env.reset(seed=7)
+    assert np.array_equal(obs[0], sobs)
+    a = np.full((2, 8), 0.5, dtype=np.float32)
+    ended = False
+    for _ in range(35):
+        obs, rew, dones, infos = venv.step(a)
+        sobs, srew, ste, strunc, _ = env.step(a[0])
+        assert rew[0] == np.float32(srew)
+        assert dones[0] == (ste or strunc)
+        if dones[0]:
+            ended = True
+            assert np.array_equal(infos[0]["terminal_observation"], sobs)
+            assert infos[0]["TimeLimit.truncated"] == (strunc and not ste)
+            assert infos[0]["episode"]["l"] == 30
+            sobs, _ = env.reset()
+        assert np.array_equal(obs[0], sobs)
+    assert ended
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, n_epochs=1, seed=0)
+    model.learn(32)
+    venv.close()
+
+
+# --------------------------------------------------------------------------- the compiled task vs task.py
+
+
+def test_compiled_observation_and_reward_agree_with_task_module() -> None:
+    """The batch's compiled observation and reward terms equal task.observe and
+    task.reward_terms (the readable reference) for the same simulation state."""
+    from softsoil_env.task import observe, reward_terms
+
+    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0").unwrapped
+    env.reset(seed=2)
+    sim = env.sim
+    a = np.full(8, 1.0, dtype=np.float32)
+    for _ in range(30):
+        x0, e0 = sim.position, sim.energy_drive
+        obs, reward, *_, info = env.step(a)
+        np.testing.assert_allclose(obs, observe(sim), rtol=1e-6, atol=1e-7)
+        ref = reward_terms(env.reward_params, sim.wheel_slip, sim.vehicle_params.gross_mass * 9.80665,
+                           sim.position - x0, sim.energy_drive - e0)
+        for k, v in ref.items():
+            assert info[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
+        assert reward == pytest.approx(sum(ref.values()), rel=1e-12, abs=1e-15)
