@@ -7,8 +7,11 @@ physics (soil-tire model, terrain memory, multi-pass), for
 * the native batched env (``gym.make_vec``) at several batch sizes,
 * Gymnasium's ``BipedalWalker-v3`` in the same run, the peer, with the ratio,
 
-each measured in a fresh subprocess of one thread, with its peak resident memory
-above that of a process that only imported the packages (per env for a batch).
+each measured in a fresh subprocess, with its peak resident memory above that of a
+process that only imported the packages (per env for a batch), and the marginal
+memory of one more env (between the smallest and the largest batch). The single env
+and the peer run on one thread; the batched env shares its wheel kernel among
+``--threads`` numba threads (default: all cores) from 8 envs up.
 ``--scaling`` adds the cost-with-course-length check: per-step time on a 100 m and a
 1 km course, and at step 10 and step 10,000 of one long episode.
 """
@@ -114,8 +117,8 @@ def _worker(spec: dict[str, Any]) -> dict[str, Any]:
     return {"rate": rate, "rss_mb": _peak_rss_mb(), "rss_import_mb": rss0}
 
 
-def _run(spec: dict[str, Any]) -> dict[str, Any]:
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+def _run(spec: dict[str, Any], threads: int = 1) -> dict[str, Any]:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": str(threads)}
     out = subprocess.run([sys.executable, "-m", "softsoil_env.benchmark", "--worker", json.dumps(spec)],
                          capture_output=True, text=True, env=env, check=False)
     if out.returncode != 0:
@@ -128,6 +131,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=10.0, help="wall time per measurement [s]")
     ap.add_argument("--env", default="SoftSoil/LAV8x8-v0")
     ap.add_argument("--batch", type=int, nargs="+", default=[1, 8, 64], help="batch sizes of the batched env")
+    ap.add_argument("--threads", type=int, default=os.cpu_count() or 1,
+                    help="numba threads of the batched env (default: all cores)")
     ap.add_argument("--scaling", action="store_true", help="also check the per-step cost against course length "
                                                            "and step number")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
@@ -147,9 +152,10 @@ def main(argv: list[str] | None = None) -> int:
                                                            "seconds": args.seconds}))]
     for n in args.batch:
         rows.append((f"batched (gym.make_vec), {n} envs", n,
-                     _run({"kind": "batched", "env": args.env, "num_envs": n, "seconds": args.seconds})))
-    print(f"{args.env}: random actions, resets included, {args.seconds:g} s per row, one process and one "
-          "thread per row")
+                     _run({"kind": "batched", "env": args.env, "num_envs": n, "seconds": args.seconds},
+                          threads=args.threads)))
+    print(f"{args.env}: random actions, resets included, {args.seconds:g} s per row, one process per row "
+          f"(batched: {args.threads} numba threads)")
     print(f"{'environment':<34} {'steps/s':>10} {'x peer':>8} {'MB/env':>8}")
     for label, n, r in rows:
         ratio = f"{r['rate'] / peer['rate']:.2f}" if peer else "-"
@@ -158,7 +164,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{PEER + ' (peer)':<34} {peer['rate']:>10.0f} {'1.00':>8} {peer['rss_mb'] - base:>8.1f}")
     else:
         print(f"{PEER}: box2d not installed (pip install 'gymnasium[box2d]')")
-    print(f"MB/env: peak resident memory above a process that imported the packages ({base:.0f} MB)")
+    print(f"MB/env: peak resident memory above a process that imported the packages ({base:.0f} MB), per env; "
+          "at one env it is mostly the compiled kernels' runtime, loaded once per process")
+    batched = [(n, r) for label, n, r in rows[1:]]
+    if len(batched) >= 2 and batched[-1][0] > batched[0][0]:
+        (n0, r0), (n1, r1) = batched[0], batched[-1]
+        print(f"marginal memory of one more env: {(r1['rss_mb'] - r0['rss_mb']) / (n1 - n0):.2f} MB "
+              f"(batch of {n1} vs {n0})")
     if args.scaling:
         cost = _run({"kind": "scaling", "count": 200})["cost"]
         print("\nper-step cost [us] (constant 10 % torque on dry sand, 200 steps each):")

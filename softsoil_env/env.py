@@ -70,9 +70,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ## Starting State
 
-    A fresh course of virgin soil, the vehicle placed just touching it at x = 0 and
-    settled under gravity for ``settle_time`` s with no torque, then given
-    ``initial_speed`` (wheels free-rolling). Randomised from the env's seeded
+    A fresh course of virgin soil and the vehicle at x = 0, placed at its static
+    equilibrium on it (each wheel sunk to where the soil carries its static load, the
+    hull on its springs' static preload) and settled for ``settle_time`` s with no
+    torque, then given ``initial_speed`` (wheels free-rolling). Randomised from the env's seeded
     generator: the weight (if ``gvw_klb`` is a range), the soil parameters
     (``soil_scatter``: relative scatter of k_phi, cohesion and friction angle, the
     paper's "statistical scattering of soil characteristics"), the initial speed (if
@@ -96,7 +97,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     (low, high) range drawn per reset; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (default per terrain), ``max_torque`` (N m per
     unit action, default 3000), ``action_mode``, ``control_hz`` (default 20),
-    ``physics_dt`` (s, default 0.005), ``settle_time`` (s, default 3), ``grade_deg``,
+    ``physics_dt`` (s, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg``,
     ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
     (m/s or a (low, high) range), the reward and termination weights of
     :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``,
@@ -105,6 +106,14 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ``reset(options=...)`` accepts ``gvw_klb``, ``initial_speed`` and ``soil_scatter``
     for that episode.
+
+    ## Batched use
+
+    ``gym.make_vec(id, num_envs=N)`` gives the native batched env
+    (:class:`~softsoil_env.vector_env.SoftSoilVectorEnv`): all N advanced together,
+    every wheel of every vehicle in one compiled call per physics substep, with the
+    same trajectories as N single envs seeded ``seed + i``;
+    :class:`softsoil_env.sb3.SB3VecEnv` is its stable-baselines3 ``VecEnv``.
 
     ## Version History
 

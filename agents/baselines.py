@@ -1,0 +1,440 @@
+"""Baseline drive-torque policies for the LAV envs: the yardsticks a learned policy must beat.
+
+Every policy has the small interface :class:`Policy`: ``reset(seed)`` at the start of
+an episode, then ``act(obs, info)`` with the observation and the ``info`` dict of the
+last ``reset`` or ``step``, returning an action in ``[-1, 1]^n`` (the env scales it
+by ``max_torque`` [N m]). A policy is built from the env (:meth:`EnvSpec.from_env`),
+so it knows ``max_torque``, the number of actions and which wheels each drives, the
+control step and the slip threshold; the vehicle's weight and the terrain it starts
+on are read from the first ``info`` of each episode (``gvw_klb``, ``terrain``).
+
+* ``stepped``: the reference paper's stepped torque (:class:`SteppedTorquePolicy`).
+* ``constant``: one torque fraction on every wheel (:class:`ConstantTorquePolicy`).
+* ``slip_control``: a per-wheel PI controller on slip with feed-forward, output
+  saturation and back-calculation anti-windup (:class:`SlipControlPolicy`): the
+  classic engineering traction controller.
+* ``random``: uniform random actions, seeded at reset (:class:`RandomPolicy`).
+
+:data:`BASELINES` maps each name to its factory ``factory(env, **params)``;
+:func:`make_baseline` builds one from a spec ``name`` or ``name:key=value,key=value``
+(e.g. ``constant:fraction=0.5``, ``slip_control:target_slip=0.15,kp=1.0``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, fields
+from typing import Any, Protocol, runtime_checkable
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+import yaml
+
+from agents.common import AgentError
+from softsoil_env import config
+from softsoil_env.params import LB
+from softsoil_env.profiles import PaperScenario, SteppedTorque
+
+FloatArray = npt.NDArray[np.float64]
+Action = npt.NDArray[np.float32]
+
+N_WHEELS = 8
+"""Wheels of the LAV; observation ``obs[w]`` is the slip of wheel ``w = 2 * axle + side``."""
+SLIP_OBS = slice(0, N_WHEELS)
+"""Slip of each wheel in the observation vector [-]."""
+KLB_TO_KG = 1000.0 * LB
+"""Kilo-pounds to kilograms [kg/klb]."""
+WHEEL_GROUPS: dict[int, tuple[tuple[int, ...], ...]] = {
+    8: tuple((w,) for w in range(N_WHEELS)),                  # action_mode "per_wheel"
+    4: tuple((2 * a, 2 * a + 1) for a in range(N_WHEELS // 2)),  # "per_axle"
+    1: (tuple(range(N_WHEELS)),),                             # "shared"
+}
+"""Wheels driven by each action, by the number of actions."""
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """A drive-torque policy: ``reset`` at each episode start, then ``act`` every control step."""
+
+    name: str
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start an episode; ``seed`` seeds any randomness of the policy."""
+        ...
+
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
+        """The action in ``[-1, 1]^n`` for the observation and the ``info`` of the last reset or step."""
+        ...
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """What a baseline needs to know of the env, read once when the policy is built."""
+
+    n_actions: int
+    """Actions per step: 8 (per wheel), 4 (per axle) or 1 (shared)."""
+    max_torque: float
+    """Drive torque per unit action [N m]."""
+    control_dt: float
+    """Control step [s]."""
+    slip_threshold: float
+    """Slip beyond which the env's slip penalty applies [-]."""
+
+    @property
+    def wheel_groups(self) -> tuple[tuple[int, ...], ...]:
+        """The wheels each action drives."""
+        return WHEEL_GROUPS[self.n_actions]
+
+    @classmethod
+    def from_env(cls, env: gym.Env[Any, Any]) -> EnvSpec:
+        """Read the spec from a LAV env (any wrappers).
+
+        Raises:
+            AgentError: not a LAV env (no ``max_torque``, ``sim_params`` or ``reward_params``), or an
+                action space that is not ``Box(-1, 1, (8|4|1,))``.
+        """
+        base: Any = env.unwrapped
+        missing = [a for a in ("max_torque", "sim_params", "reward_params") if not hasattr(base, a)]
+        if missing:
+            raise AgentError(f"env {type(base).__name__}: has no {missing}; the baselines drive the LAV8x8 envs")
+        space = env.action_space
+        shape = getattr(space, "shape", None)
+        if not isinstance(space, gym.spaces.Box) or shape is None or len(shape) != 1 or shape[0] not in WHEEL_GROUPS:
+            raise AgentError(f"env action space {space!r}: expected Box(-1, 1, (n,)) with n in "
+                             f"{sorted(WHEEL_GROUPS)}")
+        return cls(n_actions=int(shape[0]), max_torque=float(base.max_torque),
+                   control_dt=float(base.sim_params.control_dt),
+                   slip_threshold=float(base.reward_params.slip_threshold))
+
+    def group_mean(self, per_wheel: npt.ArrayLike) -> FloatArray:
+        """The mean over the wheels of each action of a per-wheel quantity (8 values -> n_actions)."""
+        v = np.asarray(per_wheel, dtype=np.float64).reshape(-1)
+        if v.shape != (N_WHEELS,):
+            raise ValueError(f"per-wheel array of shape {v.shape}: expected ({N_WHEELS},)")
+        return np.array([float(np.mean(v[list(g)])) for g in self.wheel_groups])
+
+
+def _info_value(info: Mapping[str, Any], key: str, policy: str) -> Any:
+    if key not in info:
+        raise AgentError(f"{policy}: info has no {key!r}; pass the info dict of the LAV env's reset/step")
+    return info[key]
+
+
+def _check_range(owner: str, name: str, value: float, lo: float, hi: float, unit: str = "") -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not (lo <= float(value) <= hi):
+        raise AgentError(f"{owner}.{name} = {value!r}{' ' + unit if unit else ''}: expected a number in "
+                         f"[{lo:g}, {hi:g}]")
+
+
+# --------------------------------------------------------------------------- open-loop baselines
+
+
+@dataclass(frozen=True)
+class SteppedParams:
+    """Parameters of the paper's stepped torque."""
+
+    scenario: str = "paper_stepped"
+    """Scenario preset (``configs/scenarios/``) or YAML path."""
+    time_offset: float | None = None
+    """Scenario time at the env's t = 0 [s]. ``None``: the scenario's settling time (4 s), because the
+    env's reset has already settled the vehicle, so its first step is where the paper's torque begins
+    (negligible torque 0-4 s, steps of 20 % T_max at 4, 9, 14, 19 and 24 s, T_max held to 40 s)."""
+    terrain: str | None = None
+    """Terrain whose design slope sets T_max (17 deg dry sand, 10 deg lean clay and others). ``None``:
+    the terrain the vehicle starts on (``info["terrain"]`` at reset; on the mixed course, the first
+    segment's)."""
+
+    def __post_init__(self) -> None:
+        if self.time_offset is not None:
+            _check_range("stepped", "time_offset", self.time_offset, -1e3, 1e3, "s")
+
+
+class SteppedTorquePolicy:
+    """The reference paper's stepped torque (``configs/scenarios/paper_stepped.yaml``), open loop.
+
+    ``T_max = GVW g (sin a + f_road cos a) r_e / 8`` [N m] per wheel (a the terrain's
+    design slope) for the episode's weight, then the scenario's profile as a function
+    of ``info["time_s"] + time_offset``; every wheel the same torque, as a fraction of
+    the env's ``max_torque`` clipped to [-1, 1].
+    """
+
+    name = "stepped"
+
+    def __init__(self, spec: EnvSpec, params: SteppedParams | None = None) -> None:
+        self.spec = spec
+        self.params = params or SteppedParams()
+        try:
+            self.scenario: PaperScenario = config.load_scenario(self.params.scenario)
+        except ValueError as err:
+            raise AgentError(f"stepped.scenario {self.params.scenario!r}: {err}") from None
+        self.time_offset = self.scenario.settle_time if self.params.time_offset is None else self.params.time_offset
+        self.profile: SteppedTorque | None = None
+
+    def reset(self, seed: int | None = None) -> None:
+        """Forget the last episode's profile (the weight may differ)."""
+        self.profile = None
+
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
+        """The profile's torque at ``info["time_s"] + time_offset``, on every wheel."""
+        if self.profile is None:
+            mass = float(_info_value(info, "gvw_klb", self.name)) * KLB_TO_KG
+            terrain = self.params.terrain or str(_info_value(info, "terrain", self.name))
+            self.profile = self.scenario.profile(mass, terrain)
+        t = float(_info_value(info, "time_s", self.name)) + self.time_offset
+        torque = float(np.mean(self.profile(t)))
+        return np.full(self.spec.n_actions, np.clip(torque / self.spec.max_torque, -1.0, 1.0), np.float32)
+
+
+@dataclass(frozen=True)
+class ConstantParams:
+    """Parameters of the constant torque."""
+
+    fraction: float = 1.0
+    """Torque as a fraction of ``max_torque`` [-], the same on every wheel at all times. Default 1.0: full
+    torque (3000 N m per wheel), the driver who floors it, i.e. no traction control at all."""
+
+    def __post_init__(self) -> None:
+        _check_range("constant", "fraction", self.fraction, -1.0, 1.0)
+
+
+class ConstantTorquePolicy:
+    """The same torque fraction on every wheel at every step, open loop."""
+
+    name = "constant"
+
+    def __init__(self, spec: EnvSpec, params: ConstantParams | None = None) -> None:
+        self.spec = spec
+        self.params = params or ConstantParams()
+        self._action = np.full(spec.n_actions, self.params.fraction, np.float32)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Nothing to reset."""
+
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
+        """``fraction`` on every action."""
+        return self._action.copy()
+
+
+@dataclass(frozen=True)
+class RandomParams:
+    """Parameters of the random policy."""
+
+    low: float = -1.0
+    """Lowest action [-]."""
+    high: float = 1.0
+    """Highest action [-] (default: the whole action box, as ``action_space.sample()``)."""
+
+    def __post_init__(self) -> None:
+        _check_range("random", "low", self.low, -1.0, 1.0)
+        _check_range("random", "high", self.high, -1.0, 1.0)
+        if not self.low <= self.high:
+            raise AgentError(f"random.low = {self.low!r} > random.high = {self.high!r}")
+
+
+class RandomPolicy:
+    """Independent uniform actions in ``[low, high]`` every step, from a generator seeded at reset."""
+
+    name = "random"
+
+    def __init__(self, spec: EnvSpec, params: RandomParams | None = None) -> None:
+        self.spec = spec
+        self.params = params or RandomParams()
+        self.rng = np.random.default_rng(0)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Reseed (``None``: fresh entropy, not reproducible)."""
+        self.rng = np.random.default_rng(seed)
+
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
+        """A uniform draw."""
+        return self.rng.uniform(self.params.low, self.params.high, self.spec.n_actions).astype(np.float32)
+
+
+# --------------------------------------------------------------------------- slip control
+
+
+@dataclass(frozen=True)
+class SlipControlParams:
+    """Gains and limits of the slip controller; torques are fractions of ``max_torque`` (3000 N m).
+
+    Why these gains: a wheel's slip answers a torque step within one or two 50-ms
+    control steps (the wheel spins up in ~0.2 s), so at 20 Hz the plant is close to a
+    static gain ``g = d slip / d u`` with one step of delay. For ``s[n+1] = g u[n]``
+    under this PI the closed-loop poles are the roots of
+    ``z^2 + (g (kp + ki dt) - 1) z - g kp``; Jury's test gives stability for
+    ``g < 2 / (2 kp + ki dt)``. On the single-wheel curves ``g`` is about 0.17 at 5 %
+    slip on dry sand and rises to ~0.6 towards 20 % (the torque curve flattens), and
+    without bound past the traction peak. ``kp = 0.5, ki = 16 /s`` keeps the loop stable
+    up to ``g = 1.1`` while ramping the torque fast; ``kp = 2`` (limit 0.45) and
+    ``kp = 4`` (limit 0.24) were tried and chatter at launch on dry sand, as predicted;
+    lower ``ki`` launches more slowly. Tuned over 3-40 s runs on dry sand, lean clay,
+    the mixed course, sandy loam and clayey soil.
+    """
+
+    target_slip: float = 0.10
+    """Slip the controller regulates each wheel towards [-]: below the env's 0.2 threshold, near the knee
+    of the soils' drawbar-pull/slip curves (single wheel, 15.6 kN, dry sand: DP/W 0.16 at 5 %, 0.28 at
+    10 %, 0.38 at 20 %, 0.41 at 30 %), where most of the traction is had for little slip loss."""
+    kp: float = 0.5
+    """Proportional gain [torque fraction per unit slip]: 0.1 slip error -> 0.05 (150 N m)."""
+    ki: float = 16.0
+    """Integral gain [torque fraction per unit slip per second]: 0.1 slip error ramps the torque by
+    0.8 of max_torque per second, so a launch reaches the traction limit within about a second."""
+    feedforward: float = 0.2
+    """Feed-forward torque [fraction of max_torque] added to the PI output (600 N m: about what the
+    28-klb vehicle needs to creep on dry sand), so the integrator starts near the operating point."""
+    u_min: float = 0.0
+    """Lowest torque command [fraction]: 0 = never brake (a traction controller, not a brake controller)."""
+    u_max: float = 1.0
+    """Highest torque command [fraction]."""
+    tracking_time: float = 0.1
+    """Back-calculation time constant T_t [s]: while the output is saturated the integrator is pulled
+    towards the value that just saturates it at the rate 1/T_t (Astrom & Hagglund). Must exceed half the
+    control step for the discrete update to converge (0.1 s at 20 Hz: the gap halves every step);
+    ``inf`` switches anti-windup off."""
+    use_applied_torque: bool = True
+    """Back-calculate from the torque the env actually applied (``info["torque_Nm"]``, after the engine's
+    power cap) instead of the clipped command, so the integrator also stops winding up when the engine,
+    not the command limit, saturates."""
+
+    def __post_init__(self) -> None:
+        o = "slip_control"
+        _check_range(o, "target_slip", self.target_slip, -1.0, 1.0)
+        _check_range(o, "kp", self.kp, 0.0, 1e3, "per unit slip")
+        _check_range(o, "ki", self.ki, 0.0, 1e4, "1/s per unit slip")
+        _check_range(o, "feedforward", self.feedforward, -1.0, 1.0)
+        _check_range(o, "u_min", self.u_min, -1.0, 1.0)
+        _check_range(o, "u_max", self.u_max, -1.0, 1.0)
+        if not self.u_min < self.u_max:
+            raise AgentError(f"{o}.u_min = {self.u_min!r} >= {o}.u_max = {self.u_max!r}")
+        if isinstance(self.tracking_time, bool) or not isinstance(self.tracking_time, (int, float)) \
+                or not self.tracking_time > 0.0:
+            raise AgentError(f"{o}.tracking_time = {self.tracking_time!r} s: expected > 0 (inf: no anti-windup)")
+        if not isinstance(self.use_applied_torque, bool):
+            raise AgentError(f"{o}.use_applied_torque = {self.use_applied_torque!r}: expected true or false")
+
+
+class SlipControlPolicy:
+    """Per-wheel PI traction control on slip, with feed-forward, saturation and back-calculation.
+
+    Each action k regulates the mean slip ``s_k`` of its wheels (``obs[0:8]``, the
+    env's transient slip state) towards ``target_slip``. With the error
+    ``e_k = target_slip - s_k`` at step n (dt the control step)::
+
+        I[n]   = I[n-1] + dt * (ki * e[n] + (u_applied[n-1] - v[n-1]) / tracking_time)
+        v[n]   = feedforward + kp * e[n] + I[n]          # unsaturated output
+        u[n]   = clip(v[n], u_min, u_max)                # the action
+
+    ``u_applied[n-1]`` is the previous action after saturation: the torque the env
+    applied (``info["torque_Nm"] / max_torque``, after the power cap) with
+    ``use_applied_torque``, else ``u[n-1]``. Unsaturated, the back-calculation term is
+    zero and this is a plain PI; saturated, it holds ``I`` at its fixed point
+    ``u_sat - feedforward - kp e + ki e tracking_time``, so the integrator stays
+    bounded by ``|u_sat| + |feedforward| + (kp + ki tracking_time) |e|`` and the output
+    leaves saturation as soon as the error reverses, instead of first unwinding what
+    it accumulated.
+    """
+
+    name = "slip_control"
+
+    def __init__(self, spec: EnvSpec, params: SlipControlParams | None = None) -> None:
+        self.spec = spec
+        self.params = params or SlipControlParams()
+        n = spec.n_actions
+        self.integral = np.zeros(n)
+        """Integrator state I [torque fraction]."""
+        self._v_prev: FloatArray | None = None
+        self._u_prev = np.zeros(n)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Zero the integrator."""
+        self.integral = np.zeros(self.spec.n_actions)
+        self._v_prev = None
+        self._u_prev = np.zeros(self.spec.n_actions)
+
+    def unsaturated_output(self, error: FloatArray) -> FloatArray:
+        """``v = feedforward + kp e + I`` [torque fraction] for the slip error ``e`` [-]."""
+        return self.params.feedforward + self.params.kp * error + self.integral
+
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
+        """One PI step on the slip in ``obs[0:8]``; ``info["torque_Nm"]`` [N m] if present."""
+        p, dt = self.params, self.spec.control_dt
+        o = np.asarray(obs, dtype=np.float64).reshape(-1)
+        error = p.target_slip - self.spec.group_mean(o[SLIP_OBS])
+        if self._v_prev is not None:
+            u_sat = self._u_prev
+            if p.use_applied_torque and "torque_Nm" in info:
+                u_sat = self.spec.group_mean(info["torque_Nm"]) / self.spec.max_torque
+            tracking = 0.0 if math.isinf(p.tracking_time) else 1.0 / p.tracking_time
+            self.integral = self.integral + dt * (p.ki * error + tracking * (u_sat - self._v_prev))
+        else:
+            self.integral = self.integral + dt * p.ki * error
+        v = self.unsaturated_output(error)
+        u = np.clip(v, p.u_min, p.u_max)
+        self._v_prev, self._u_prev = v, u
+        return u.astype(np.float32)
+
+
+# --------------------------------------------------------------------------- registry
+
+PolicyFactory = Callable[..., Policy]
+
+
+def _factory(cls: Callable[[EnvSpec, Any], Policy], params_cls: type) -> PolicyFactory:
+    def make(env: gym.Env[Any, Any], **params: Any) -> Policy:
+        allowed = [f.name for f in fields(params_cls)]
+        unknown = sorted(set(params) - set(allowed))
+        if unknown:
+            raise AgentError(f"{getattr(cls, 'name', cls)}: unknown parameter(s) {unknown}; expected any of {allowed}")
+        return cls(EnvSpec.from_env(env), params_cls(**params))
+
+    make.__doc__ = f"Build a {cls.__name__} for ``env`` with {params_cls.__name__} keyword arguments."
+    return make
+
+
+BASELINES: dict[str, PolicyFactory] = {
+    "stepped": _factory(SteppedTorquePolicy, SteppedParams),
+    "constant": _factory(ConstantTorquePolicy, ConstantParams),
+    "slip_control": _factory(SlipControlPolicy, SlipControlParams),
+    "random": _factory(RandomPolicy, RandomParams),
+}
+"""Baseline name -> ``factory(env, **params)``."""
+
+
+def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """``"slip_control:target_slip=0.15,kp=1"`` -> ``("slip_control", {"target_slip": 0.15, "kp": 1})``.
+
+    Raises:
+        AgentError: an unknown name (the names are listed) or a parameter not ``key=value``.
+    """
+    name, _, rest = spec.strip().partition(":")
+    if name not in BASELINES:
+        raise AgentError(f"unknown baseline {name!r}: expected one of {sorted(BASELINES)}")
+    params: dict[str, Any] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, sep, raw = item.partition("=")
+        if not sep or not key.strip():
+            raise AgentError(f"baseline {spec!r}: parameter {item!r}: expected key=value")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError:
+            value = raw
+        if isinstance(value, str):
+            try:
+                value = float(value)  # "1e-3", "inf"
+            except ValueError:
+                pass
+        params[key.strip()] = value
+    return name, params
+
+
+def make_baseline(spec: str, env: gym.Env[Any, Any]) -> Policy:
+    """A baseline from its spec (``name`` or ``name:key=value,...``) for ``env``.
+
+    Raises:
+        AgentError: an unknown name or parameter, or a value out of range (named).
+    """
+    name, params = parse_spec(spec)
+    return BASELINES[name](env, **params)

@@ -1,0 +1,348 @@
+"""The agent tools: baselines (agents.baselines), training (agents.train) and evaluation (agents.evaluate)."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from agents import evaluate as ev
+from agents import train as tr
+from agents.baselines import (
+    BASELINES,
+    KLB_TO_KG,
+    EnvSpec,
+    SlipControlParams,
+    SlipControlPolicy,
+    make_baseline,
+)
+from agents.common import AgentError, gym_make_kwargs, make_env, parse_key_values
+from softsoil_env import config
+
+SAND = "SoftSoil/LAV8x8-DrySand-v0"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _quiet(fn: Any, *args: Any, **kwargs: Any) -> tuple[Any, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = fn(*args, **kwargs)
+    return rc, out.getvalue(), err.getvalue()
+
+
+def _rollout(spec: str, seconds: float, seed: int = 10_000, **env_kwargs: Any) -> tuple[np.ndarray, np.ndarray,
+                                                                                        np.ndarray, dict[str, Any]]:
+    """Times [s], per-wheel slips and actions of one short episode, and the last info."""
+    env = make_env(SAND, {"time_limit": seconds, **env_kwargs})
+    policy = make_baseline(spec, env)
+    obs, info = env.reset(seed=seed)
+    policy.reset(seed)
+    times, slips, actions = [], [], []
+    while True:
+        a = policy.act(obs, info)
+        actions.append(a)
+        obs, _, terminated, truncated, info = env.step(a)
+        times.append(info["time_s"])
+        slips.append(info["slip"])
+        if terminated or truncated:
+            break
+    env.close()
+    return np.array(times), np.array(slips), np.array(actions), info
+
+
+# --------------------------------------------------------------------------- baselines
+
+
+@pytest.mark.parametrize("name", sorted(BASELINES))
+@pytest.mark.parametrize("action_mode", ["per_wheel", "per_axle", "shared"])
+def test_every_baseline_gives_valid_actions(name: str, action_mode: str) -> None:
+    env = make_env(SAND, {"time_limit": 0.5, "action_mode": action_mode})
+    policy = make_baseline(name, env)
+    obs, info = env.reset(seed=1)
+    policy.reset(seed=1)
+    for _ in range(10):
+        a = policy.act(obs, info)
+        assert a.shape == env.action_space.shape and a.dtype == np.float32
+        assert np.all(np.isfinite(a)) and np.all(a >= -1.0) and np.all(a <= 1.0)
+        obs, _, terminated, truncated, info = env.step(a)
+        if terminated or truncated:
+            break
+
+
+def test_bad_baseline_specs_are_named() -> None:
+    env = make_env(SAND)
+    with pytest.raises(AgentError, match=r"unknown baseline 'pid'.*slip_control"):
+        make_baseline("pid", env)
+    with pytest.raises(AgentError, match=r"unknown parameter.*'gain'.*target_slip"):
+        make_baseline("slip_control:gain=2", env)
+    with pytest.raises(AgentError, match=r"constant.fraction = 1.5"):
+        make_baseline("constant:fraction=1.5", env)
+    with pytest.raises(AgentError, match="expected key=value"):
+        make_baseline("constant:0.5", env)
+    with pytest.raises(AgentError, match="tracking_time"):
+        make_baseline("slip_control:tracking_time=0", env)
+
+
+def test_stepped_is_the_papers_profile_shifted_by_its_settling() -> None:
+    env = make_env(SAND)
+    policy = make_baseline("stepped", env)
+    obs, info = env.reset(seed=0)
+    scenario = config.load_scenario("paper_stepped")
+    t_max = scenario.max_torque(28.0 * KLB_TO_KG, "dry_sand")
+    assert t_max == pytest.approx(2172.7, abs=0.1)  # GVW g (sin 17 + 0.015 cos 17) 0.455 / 8
+    steps = ((0.0, 0.01), (3.9, 0.01), (4.0, 0.2), (12.0, 0.4), (14.0, 0.6), (24.0, 1.0), (39.0, 1.0))
+    for t_env, fraction_of_t_max in steps:  # env time -> fraction of T_max: the paper's steps 4 s earlier
+        a = policy.act(obs, {**info, "time_s": t_env})
+        np.testing.assert_allclose(a, fraction_of_t_max * t_max / 3000.0, rtol=1e-6)
+    policy.reset()
+    a = policy.act(obs, {**info, "gvw_klb": 32.0, "time_s": 30.0})  # a new episode re-reads the weight
+    np.testing.assert_allclose(a, scenario.max_torque(32.0 * KLB_TO_KG, "dry_sand") / 3000.0, rtol=1e-6)
+
+
+def test_random_is_seeded_by_reset() -> None:
+    env = make_env(SAND)
+    p, q = make_baseline("random", env), make_baseline("random", env)
+    p.reset(seed=5)
+    q.reset(seed=5)
+    a = [p.act(np.zeros(43), {}) for _ in range(3)]
+    b = [q.act(np.zeros(43), {}) for _ in range(3)]
+    np.testing.assert_array_equal(a, b)
+    q.reset(seed=6)
+    assert not np.array_equal(a[0], q.act(np.zeros(43), {}))
+
+
+# --------------------------------------------------------------------------- slip controller
+
+SPEC = EnvSpec(n_actions=8, max_torque=3000.0, control_dt=0.05, slip_threshold=0.2)
+
+
+def _drive(policy: SlipControlPolicy, slip: float, steps: int, info: dict[str, Any] | None = None) -> list[float]:
+    """Outputs of wheel 0 when every wheel reads ``slip`` for ``steps`` control steps."""
+    obs = np.zeros(43)
+    obs[:8] = slip
+    return [float(policy.act(obs, info or {})[0]) for _ in range(steps)]
+
+
+def test_anti_windup_bounds_the_integrator_and_leaves_saturation_at_once() -> None:
+    params = SlipControlParams()
+    pol = SlipControlPolicy(SPEC, params)
+    pol.reset()
+    # target 0.10 unreachable (the wheel reads zero slip whatever the torque): saturate for 20 s
+    out = _drive(pol, 0.0, 400)
+    assert out[-1] == pytest.approx(params.u_max)
+    e = params.target_slip
+    bound = params.u_max + abs(params.feedforward) + (params.kp + params.ki * params.tracking_time) * e
+    assert np.all(np.abs(pol.integral) <= bound + 1e-9)
+    fixed_point = params.u_max - params.feedforward - params.kp * e + params.ki * e * params.tracking_time
+    np.testing.assert_allclose(pol.integral, fixed_point, atol=1e-6)
+    # the error reverses (the wheel spins at 40 % slip): out of saturation within two steps
+    after = _drive(pol, 0.4, 5)
+    assert after[1] < params.u_max - 0.05
+
+    # without anti-windup the same run winds the integrator up to ki * e * 20 s and sticks at u_max
+    naive = SlipControlPolicy(SPEC, SlipControlParams(tracking_time=float("inf")))
+    naive.reset()
+    _drive(naive, 0.0, 400)
+    assert naive.integral[0] > 10 * bound
+    assert min(_drive(naive, 0.4, 10)) == pytest.approx(params.u_max)
+
+
+def test_anti_windup_tracks_the_applied_torque_under_the_power_cap() -> None:
+    params = SlipControlParams()
+    pol = SlipControlPolicy(SPEC, params)
+    pol.reset()
+    capped = {"torque_Nm": np.full(8, 600.0)}  # the engine delivers 0.2 of max_torque whatever is asked
+    out = _drive(pol, 0.0, 200, capped)
+    # the command settles just above what the engine delivers (not at u_max = 1), so it acts at once
+    # when slip rises: u* = u_applied + ki e T_t
+    assert out[-1] == pytest.approx(0.2 + params.ki * params.target_slip * params.tracking_time, abs=1e-6)
+    ignored = SlipControlPolicy(SPEC, SlipControlParams(use_applied_torque=False))
+    ignored.reset()
+    assert _drive(ignored, 0.0, 200, capped)[-1] == pytest.approx(params.u_max)
+
+
+def test_slip_control_regulates_slip_better_than_full_torque() -> None:
+    """3 s from standstill on dry sand: full torque spins the wheels past 50 % slip; the controller holds ~10 %."""
+    target = SlipControlParams().target_slip
+    t_pi, s_pi, a_pi, info_pi = _rollout("slip_control", 3.0)
+    t_ff, s_ff, _, _ = _rollout("constant:fraction=1.0", 3.0)
+    late = t_pi >= 0.5  # after the first wheel spin-up
+    rms_pi = float(np.sqrt(np.mean((s_pi[late] - target) ** 2)))
+    rms_ff = float(np.sqrt(np.mean((s_ff[t_ff >= 0.5] - target) ** 2)))
+    assert rms_pi < 0.06 and rms_pi < 0.5 * rms_ff, (rms_pi, rms_ff)
+    assert s_pi.max() < 0.3 < 0.5 < s_ff.max()
+    assert np.sum(np.any(np.abs(s_pi) > 0.2, axis=1)) == 0 < np.sum(np.any(np.abs(s_ff) > 0.2, axis=1))
+    assert info_pi["position_m"] > 5.0  # it does drive (more slowly off the line than full torque)
+    assert np.mean(np.abs(np.diff(a_pi, axis=0))) < 0.05  # no chatter at 20 Hz
+
+
+# --------------------------------------------------------------------------- evaluation
+
+
+def test_evaluate_is_deterministic_and_tabulates_every_policy(tmp_path: Path) -> None:
+    policies = ["stepped", "constant", "slip_control", "random", "constant:fraction=0.5"]
+    argv = ["--policy", *policies, "--env", SAND, "--episodes", "2", "--seed", "10000", "--env-kwargs",
+            "time_limit=2"]
+    rc1, out1, err1 = _quiet(ev.main, [*argv, "--out", str(tmp_path / "a")])
+    rc2, _, _ = _quiet(ev.main, [*argv, "--out", str(tmp_path / "b"), "--no-plots"])
+    assert rc1 == 0 and rc2 == 0, err1
+    a = (tmp_path / "a" / "episodes.csv").read_text()
+    assert a == (tmp_path / "b" / "episodes.csv").read_text()
+    with open(tmp_path / "a" / "episodes.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["policy"] for r in rows] == [p for p in policies for _ in range(2)]
+    assert [int(r["seed"]) for r in rows] == [10000, 10001] * len(policies)
+    assert all(float(r["duration_s"]) <= 2.0 + 1e-9 for r in rows)
+    table = (tmp_path / "a" / "summary.md").read_text()
+    for p in policies:
+        assert f"| `{p}` |" in table and f"`{p}`" in out1
+    for name in ev.FIGURES:
+        assert (tmp_path / "a" / name).read_bytes()[:8] == PNG_MAGIC
+    with open(tmp_path / "a" / "summary.csv", newline="") as fh:
+        summary = list(csv.DictReader(fh))
+    assert [r["policy"] for r in summary] == policies and list(summary[0]) == list(ev.SUMMARY_COLUMNS)
+
+
+def test_episode_metrics_add_up() -> None:
+    env = make_env(SAND, {"time_limit": 2.0})
+    e = ev.run_episode(env, make_baseline("constant", env), 10_000, "constant")
+    assert e.end_reason == "time_limit" and e.duration_s == pytest.approx(2.0)
+    assert e.mean_speed_mps == pytest.approx(e.distance_m / e.duration_s)
+    assert 0.0 < e.excess_slip_time_s <= e.duration_s  # full torque spins at launch
+    assert e.energy_per_m_J > 0 and e.time_s.shape == e.speed_mps.shape == (41,)
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--policy", "pid"], "unknown policy 'pid'"),
+    (["--policy", "stepped", "--episodes", "0"], "--episodes 0"),
+    (["--policy", "stepped", "stepped"], "given twice"),
+    (["--policy", "stepped", "--env", "SoftSoil/Nope-v0"], "SoftSoil/Nope-v0"),
+    (["--policy", "stepped", "--env-kwargs", "course_length"], "KEY=VALUE"),
+])
+def test_evaluate_bad_input_is_one_line(tmp_path: Path, argv: list[str], message: str) -> None:
+    rc, _, err = _quiet(ev.main, [*argv, "--out", str(tmp_path)])
+    assert rc == 2 and message in err and err.count("\n") == 1, err
+
+
+def test_evaluate_names_missing_model_files(tmp_path: Path) -> None:
+    d = tmp_path / "run"
+    d.mkdir()
+    rc, _, err = _quiet(ev.main, ["--policy", str(d), "--out", str(tmp_path / "o")])
+    assert rc == 2 and "meta.json" in err
+    (d / "meta.json").write_text(json.dumps({"algo": "ppo", "normalize": True}))
+    rc, _, err = _quiet(ev.main, ["--policy", str(d), "--out", str(tmp_path / "o")])
+    assert rc == 2 and "model.zip" in err and "vecnormalize.pkl" in err
+
+
+# --------------------------------------------------------------------------- training
+
+
+def _tiny_config(**softsoil: Any) -> tr.TrainConfig:
+    data = {
+        SAND: {"n_envs": 2, "n_timesteps": 256, "policy": "MlpPolicy", "normalize": True, "n_steps": 32,
+               "batch_size": 32, "n_epochs": 2, "gamma": 0.99, "learning_rate": "lin_3e-4",
+               "policy_kwargs": "dict(net_arch=dict(pi=[16], vf=[16]), activation_fn=nn.Tanh)"},
+        "softsoil": {"algo": "ppo", "seed": 7, "eval_freq": 128, "eval_episodes": 1, "checkpoint_freq": 128,
+                     "env_kwargs": {"time_limit": 1.0}, **softsoil},
+    }
+    return tr.config_from_dict(data)
+
+
+def test_train_save_load_evaluate(tmp_path: Path) -> None:
+    cfg = _tiny_config()
+    result, _, err = _quiet(tr.train, cfg, tmp_path / "run", progress_bar=True)
+    run = tmp_path / "run"
+    assert not result.interrupted and result.timesteps >= 256 and result.steps_per_s > 0
+    for f in ("model.zip", "vecnormalize.pkl", "meta.json", "config.yaml", "progress.csv",
+              "eval/evaluations.npz", "eval/best/model.zip", "eval/best/vecnormalize.pkl", "eval/best/meta.json"):
+        assert (run / f).is_file(), f
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
+        "model_128_steps.zip", "model_256_steps.zip", "model_vecnormalize_128_steps.pkl",
+        "model_vecnormalize_256_steps.pkl"]
+    monitors = list((run / "monitor").glob("*.monitor.csv"))
+    assert len(monitors) == 1, monitors  # the native batched env: one monitor for all envs
+    episodes = monitors[0].read_text().splitlines()[2:]
+    assert len(episodes) >= 2, "no finished episodes in the monitor file"
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["algo"] == "ppo" and meta["seed"] == 7 and meta["interrupted"] is False
+    rc, _, err = _quiet(ev.main, ["--policy", str(run), str(run / "eval" / "best"), "--episodes", "1",
+                                    "--env-kwargs", "time_limit=1", "--out", str(tmp_path / "eval"), "--no-plots"])
+    assert rc == 0, err
+    with open(tmp_path / "eval" / "episodes.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["policy"] for r in rows] == [str(run), str(run / "eval" / "best")]
+    assert all(r["end_reason"] == "time_limit" for r in rows)
+
+
+def test_ctrl_c_saves_the_model_and_statistics(tmp_path: Path) -> None:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class CtrlC(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 40:
+                raise KeyboardInterrupt
+            return True
+
+    cfg = _tiny_config(eval_freq=0, checkpoint_freq=0)
+    result, _, _ = _quiet(tr.train, cfg, tmp_path, progress_bar=False, extra_callbacks=[CtrlC()])
+    assert result.interrupted and 40 <= result.timesteps < cfg.n_timesteps
+    meta = json.loads((tmp_path / "meta.json").read_text())
+    assert meta["interrupted"] is True and meta["timesteps"] == result.timesteps
+    assert (tmp_path / "model.zip").is_file() and (tmp_path / "vecnormalize.pkl").is_file()
+    env = make_env(SAND, {"time_limit": 0.5})
+    policy = ev.load_trained(tmp_path, env)
+    obs, info = env.reset(seed=0)
+    assert policy.act(obs, info).shape == (8,)
+
+
+@pytest.mark.parametrize("name", ["ppo_dry_sand", "ppo_lean_clay", "ppo_mixed", "sac_dry_sand"])
+def test_shipped_configs_load_in_the_rl_zoo_layout(name: str) -> None:
+    path = config.preset_dir("agents") / f"{name}.yaml"
+    assert tr.config_path(name) == path  # --config takes the shipped name too
+    data = tr.read_yaml(path)
+    env_ids = [k for k in data if k != "softsoil"]
+    assert len(env_ids) == 1 and env_ids[0].startswith("SoftSoil/LAV8x8-")
+    block = data[env_ids[0]]
+    assert {"n_timesteps", "policy", "normalize", "n_envs"} <= set(block)  # rl-zoo3 keys
+    assert isinstance(block["policy_kwargs"], str)  # rl-zoo3 evaluates it
+    cfg = tr.load_config(path)
+    assert cfg.algo == name.split("_")[0] and cfg.normalize and cfg.seed + cfg.n_envs < tr.EVALUATION_SEED - 1000
+    kwargs = tr.algo_kwargs(cfg)
+    assert "policy_kwargs" in kwargs and "n_timesteps" not in kwargs
+    make_env(cfg.env_id, cfg.env_kwargs).close()
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"softsoil": {"algo": "dqn"}}, "algo = 'dqn'"),
+    ({"softsoil": {"speed": 1}}, "softsoil.speed"),
+    ({SAND: {"n_timesteps": 0}}, "n_timesteps = 0"),
+    ({SAND: {"n_timesteps": 100, "frame_stack": 4}}, "frame_stack"),
+    ({SAND: {"n_timesteps": 100, "learning_rate": "exp_3e-4"}}, "learning_rate = 'exp_3e-4'"),
+    ({SAND: {"n_timesteps": 100, "n_step": 64}}, "n_step"),
+    ({SAND: {"n_timesteps": 100, "policy_kwargs": "dict(net_arch=[64,"}}, "policy_kwargs"),
+])
+def test_bad_training_configs_are_named(change: dict[str, Any], message: str) -> None:
+    data: dict[str, Any] = {SAND: {"n_timesteps": 100}, **change}
+    with pytest.raises(AgentError, match=None) as info:
+        tr.algo_kwargs(tr.config_from_dict(data))
+    assert message in str(info.value)
+
+
+def test_train_cli_reports_a_missing_config(tmp_path: Path) -> None:
+    rc, _, err = _quiet(tr.main, ["--config", str(tmp_path / "nope.yaml"), "--out", str(tmp_path)])
+    assert rc == 2 and "nope.yaml" in err and err.startswith("train: error:")
+
+
+def test_env_kwargs_helpers() -> None:
+    assert parse_key_values(["course_length=800", "gvw_klb=[24, 32]", "terrain=lean_clay", "x=1e3"], "kw") == {
+        "course_length": 800, "gvw_klb": [24, 32], "terrain": "lean_clay", "x": 1000.0}
+    assert gym_make_kwargs({"time_limit": 60})["max_episode_steps"] == 1200  # beyond the registered 800
+    assert gym_make_kwargs({"time_limit": 1.0, "control_hz": 10})["max_episode_steps"] == 10
+    with pytest.raises(AgentError, match="time_limit"):
+        gym_make_kwargs({"time_limit": -1})

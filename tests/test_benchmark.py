@@ -1,0 +1,32 @@
+"""The benchmark and accuracy scripts run and report sane figures (speed itself is
+reported by ``python -m softsoil_env.benchmark``, never asserted by a timed test)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from softsoil_env import accuracy, benchmark
+
+
+def test_rates_are_positive_and_count_resets() -> None:
+    assert benchmark.single_rate("SoftSoil/LAV8x8-v0", 0.2) > 0.0
+    assert benchmark.batched_rate("SoftSoil/LAV8x8-v0", 2, 0.2) > 0.0
+
+
+def test_worker_reports_memory(capsys: pytest.CaptureFixture[str]) -> None:
+    assert benchmark.main(["--worker", json.dumps({"kind": "baseline"})]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["rss_mb"] > 10.0 and out["rate"] == 0.0
+
+
+def test_step_cost_helper_runs_mid_course() -> None:
+    assert benchmark.step_cost_us(100.0, 5, 5) > 0.0
+
+
+def test_relative_error() -> None:
+    assert accuracy.relative_error(1.01, 1.0) == pytest.approx(0.01)
+    assert accuracy.relative_error(0.5, 0.0) == 0.5
+    with pytest.raises(ValueError, match="unknown worker"):
+        benchmark._worker({"kind": "nope"})
