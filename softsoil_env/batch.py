@@ -14,7 +14,9 @@ batch is bit-identical to the same episode on its own.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING
 
 import numba as nb
@@ -23,7 +25,7 @@ import numpy.typing as npt
 
 from . import soil_tire as st
 from .params import G
-from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation, substep_kernel, substep_kernel_parallel
+from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation, substep_kernel
 from .task import OBS_SIZE, observation_bounds, stuck_window
 from .vehicle import N_WHEELS, _unpack_state
 
@@ -33,8 +35,8 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-#: Batches of at least this many stepping episodes share the wheel kernel among numba's
-#: threads (``NUMBA_NUM_THREADS``, default one per core); the results are the same.
+#: Batches of at least this many stepping episodes are split among threads (one per
+#: core by default, :attr:`EpisodeBatch.threads`); the results are the same.
 PARALLEL_MIN_SLOTS = 8
 # Columns of EpisodeBatch.terms and .flags.
 T_PROGRESS, T_SLIP, T_ENERGY = range(3)
@@ -51,10 +53,15 @@ class EpisodeBatch:
         envs: The environments whose episodes run here (they draw each episode's
             vehicle, soil and course); all must share time step, action mode, course
             length and reward settings.
+        threads: Threads for batches of :data:`PARALLEL_MIN_SLOTS` or more (default:
+            one per core; 1 = all in the calling thread).
     """
 
-    def __init__(self, envs: Sequence[SoftSoilEnv]) -> None:
+    def __init__(self, envs: Sequence[SoftSoilEnv], threads: int | None = None) -> None:
         self.envs = list(envs)
+        #: Threads that share a large batch's substeps (default: one per core).
+        self.threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
+        self._pool: ThreadPoolExecutor | None = None
         e0 = self.envs[0]
         n = len(self.envs)
         self.n = n
@@ -119,29 +126,50 @@ class EpisodeBatch:
             raise ValueError(f"actions = {a!r}: expected finite values in [-1, 1]")
         return out
 
-    def advance(self, slots: IntArray, torques: FloatArray) -> None:
-        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order)."""
-        s = self.storage
-        s.drive_torque[slots] = torques
+    def _substeps(self, slots: IntArray) -> None:
+        """All physics substeps of one control step for ``slots`` (any thread)."""
         vehicles = [sim.vehicle for sim in (self.sims[i] for i in slots) if sim is not None]
         fetches = [v.fetch for v in vehicles]
         pushes = [v.push_and_step for v in vehicles]
-        args, p, dt = self._kernel_args, self.params, self.params.physics_dt
-        kernel = substep_kernel_parallel if len(slots) >= PARALLEL_MIN_SLOTS and nb.get_num_threads() > 1 \
-            else substep_kernel
+        args, dt = self._kernel_args, self.params.physics_dt
         for _ in range(self.substeps):
             for f in fetches:
                 f()
-            kernel(slots, *args)
+            substep_kernel(slots, *args)
             for push in pushes:
                 push(dt)
+
+    def advance(self, slots: IntArray, torques: FloatArray) -> None:
+        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order).
+
+        With :attr:`threads` > 1 and at least :data:`PARALLEL_MIN_SLOTS` slots, the
+        slots are split among that many threads, each running all the substeps of
+        its share: pymunk's C step and the compiled kernel release the GIL, and the
+        episodes never interact, so the results are those of one thread.
+        """
+        s = self.storage
+        s.drive_torque[slots] = torques
+        n_threads = min(self.threads, len(slots) // (PARALLEL_MIN_SLOTS // 2))
+        if n_threads > 1:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(max_workers=self.threads, thread_name_prefix="softsoil")
+            for f in [self._pool.submit(self._substeps, part) for part in np.array_split(slots, n_threads)]:
+                f.result()
+        else:
+            self._substeps(slots)
         s.count[slots] += self.substeps
-        for f in fetches:
-            f()
+        for i in slots:
+            self.sims[i].vehicle.fetch()
         task_step(slots, s.raw_in, s.native_row, s.io_layout, s.state, s.extra, s.out, s.wheel_state, s.scalars,
-                  s.count, p.physics_dt, self.static_load, self.weight, self.course_end, self.radius, self.history,
-                  self.history_len, self.x_prev, self.e_prev, self.task, self.low, self.high, self.obs,
+                  s.count, self.params.physics_dt, self.static_load, self.weight, self.course_end, self.radius,
+                  self.history, self.history_len, self.x_prev, self.e_prev, self.task, self.low, self.high, self.obs,
                   self.terms, self.flags)
+
+    def close(self) -> None:
+        """Stop the worker threads (if any)."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True)
+            self._pool = None
 
     def rewards(self, slots: IntArray) -> FloatArray:
         """Reward of the last step of each slot: the sum of its terms."""

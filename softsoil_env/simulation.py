@@ -246,7 +246,7 @@ class SimStorage:
         substep_kernel(slots, *self.kernel_args(params))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def substep_kernel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row: npt.NDArray[np.int64],
                    io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
                    wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
@@ -267,26 +267,7 @@ def substep_kernel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row:
                       speed_floor, fade_speed, out, extra, force, raw_out)
 
 
-@nb.njit(cache=True, parallel=True)
-def substep_kernel_parallel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row: npt.NDArray[np.int64],
-                            io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
-                            wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
-                            compaction: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
-                            tire: FloatArray, scalars: FloatArray, dt: float, relaxation_length: float,
-                            speed_floor: float, fade_speed: float, out: FloatArray, extra: FloatArray,
-                            force: FloatArray, raw_out: FloatArray) -> None:
-    """:func:`substep_kernel` with the slots shared among numba's threads (for large batches).
-
-    Slots are independent and each is computed by the same :func:`_substep_slot`, so
-    the results do not depend on the thread count or on the batch.
-    """
-    for j in nb.prange(slots.shape[0]):
-        _substep_slot(slots[j], raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
-                      wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
-                      speed_floor, fade_speed, out, extra, force, raw_out)
-
-
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _substep_slot(e: int, raw_in: FloatArray, native_row: npt.NDArray[np.int64],
                    io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
                    wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,

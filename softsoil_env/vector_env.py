@@ -44,6 +44,8 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         max_episode_steps: Truncate after this many steps (``gym.make_vec`` passes the
             id's 800); ``None`` = the env's own ``time_limit`` only.
         render_mode: ``None`` or ``"rgb_array"`` (a tuple of frames, one per sub-env).
+        threads: Threads that share the sub-envs' physics (default: one per core;
+            used from 8 sub-envs up). The trajectories do not depend on it.
         **kwargs: The arguments of :class:`~softsoil_env.env.SoftSoilEnv`.
 
     ``info`` is a dict of arrays over the sub-environments, with the single env's keys
@@ -54,7 +56,8 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-                 max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs: Any) -> None:
+                 max_episode_steps: int | None = None, render_mode: str | None = None, threads: int | None = None,
+                 **kwargs: Any) -> None:
         if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
             raise ParameterError(f"num_envs = {num_envs!r}: expected an integer >= 1")
         try:
@@ -68,7 +71,9 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             raise ParameterError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
         self.num_envs = int(num_envs)
         self.envs = [SoftSoilEnv(render_mode=render_mode, **kwargs) for _ in range(self.num_envs)]
-        self.batch = EpisodeBatch(self.envs)
+        if threads is not None and not (isinstance(threads, int) and threads >= 1):
+            raise ParameterError(f"threads = {threads!r}: expected None or an integer >= 1")
+        self.batch = EpisodeBatch(self.envs, threads=threads)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
@@ -235,6 +240,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         return tuple(env.render() for env in self.envs)  # type: ignore[misc]
 
     def close_extras(self, **kwargs: Any) -> None:
+        self.batch.close()
         for env in self.envs:
             env.close()
 

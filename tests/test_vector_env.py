@@ -44,11 +44,11 @@ def single_rollout(env_id: str, seed: int, actions: np.ndarray, **kwargs) -> lis
 def test_batched_env_replays_single_envs_bit_for_bit(env_id: str, n: int) -> None:
     """Sub-env i of make_vec(seed=s) is gym.make reset with s + i: same observations,
     rewards and episode ends at every step, across NEXT_STEP autoresets. With 9
-    sub-envs the threaded kernel runs; with 3 the serial one."""
+    sub-envs two threads share the physics; with 3 one thread runs it all."""
     rng = np.random.default_rng(3)
     steps = 75
     actions = rng.uniform(-0.3, 1.0, size=(steps, n, 8)).astype(np.float32)
-    venv = gym.make_vec(env_id, num_envs=n, **SHORT)
+    venv = gym.make_vec(env_id, num_envs=n, threads=2, **SHORT)
     assert isinstance(venv.unwrapped, SoftSoilVectorEnv), "make_vec did not use the vector_entry_point"
     assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     obs, _ = venv.reset(seed=100)
@@ -121,6 +121,7 @@ def test_batched_env_is_deterministic_and_seeds_matter() -> None:
     ({"num_envs": 2, "autoreset_mode": "sometimes"}, "autoreset_mode"),
     ({"num_envs": 2, "max_episode_steps": 0}, "max_episode_steps"),
     ({"num_envs": 2, "render_mode": "human"}, "render_mode"),
+    ({"num_envs": 2, "threads": 0}, "threads"),
 ])
 def test_bad_batched_env_arguments_raise(kwargs: dict, needle: str) -> None:
     with pytest.raises(ParameterError, match=needle):
