@@ -83,7 +83,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     * terminated, ``info["reached_goal"]``: the first axle passes the course's end;
     * terminated, ``info["immobilised"]``: the vehicle advanced less than
-      ``stuck_distance`` in the last ``stuck_time`` s (after ``stuck_min_time`` s), or
+      ``stuck_distance`` in the last ``stuck_time`` s (after ``stuck_min_time`` s, 10 by
+      default: the paper's stepped torque barely moves the vehicle before 9 s), or
       its wheels sank past ``stuck_depth`` of the tire radius (high-centred);
     * terminated, ``info["pitched_over"]``: ``|pitch| > pitch_limit``;
     * truncated: the time limit ``time_limit`` s (40 s by default, the paper's run).
@@ -93,7 +94,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     ``terrain`` (preset name or :class:`TerrainParams`, default ``"dry_sand"``),
     ``mixed_terrains`` (a sequence of names: a course of random segments of them is
     drawn at each reset; default ``None`` = uniform course), ``segment_length``
-    ((min, max) m), ``course_length`` (m, default 300), ``gvw_klb`` (a weight, or a
+    ((min, max) m), ``course_length`` (m, default 1000: the fastest vehicle covers about 960 m in
+    40 s, so the distance in 40 s is not cut short by the course's end), ``gvw_klb`` (a weight, or a
     (low, high) range drawn per reset; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (default per terrain), ``max_torque`` (N m per
     unit action, default 3000), ``action_mode``, ``control_hz`` (default 20),
@@ -123,14 +125,14 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 20}
 
     def __init__(self, terrain: str | TerrainParams = "dry_sand", mixed_terrains: Sequence[str] | None = None,
-                 segment_length: tuple[float, float] = (15.0, 40.0), course_length: float = 300.0,
+                 segment_length: tuple[float, float] = (15.0, 40.0), course_length: float = 1000.0,
                  gvw_klb: float | tuple[float, float] = 28.0, vehicle: str = "lav25",
                  inflation_kpa: float | None = None, max_torque: float = 3000.0, action_mode: str = "per_wheel",
                  control_hz: float = 20.0, physics_dt: float = 0.005, settle_time: float = 0.25,
                  grade_deg: float = 0.0, time_limit: float = 40.0, soil_scatter: float = 0.05,
                  initial_speed: float | tuple[float, float] = 0.0, slip_threshold: float = 0.2,
                  slip_weight: float = 1.0, energy_weight: float = 0.5, progress_weight: float = 1.0,
-                 stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 5.0,
+                 stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 10.0,
                  stuck_depth: float = 0.9, pitch_limit_deg: float = 45.0, render_mode: str | None = None) -> None:
         if action_mode not in ACTION_MODES:
             raise ParameterError(f"action_mode = {action_mode!r}: expected one of {sorted(ACTION_MODES)}")
