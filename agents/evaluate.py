@@ -6,7 +6,7 @@
         --episodes 20 --out out/eval_sand
     python -m agents.evaluate --policy slip_control runs/ppo_dry_sand runs/ppo_dry_sand/eval/best --out DIR
     python -m agents.evaluate --policy constant:fraction=0.5 "slip_control:target_slip=0.15" --out DIR \\
-        --env-kwargs course_length=800 stuck_min_time=20
+        --env-kwargs gvw_klb=32 soil_scatter=0.1
 
 A policy is a baseline of :data:`agents.baselines.BASELINES` (``name`` or
 ``name:key=value,...``) or a trained-model directory written by :mod:`agents.train`
@@ -21,9 +21,9 @@ its seeds below 9000, so these episodes are unseen. Same seed, same numbers.
 Per episode (``episodes.csv``, one row per policy and episode, SI units):
 
 * ``distance_m``: position of the first axle when the episode ends [m]: at the 40-s
-  time limit, or earlier with ``end_reason`` ``reached_goal`` (the course's end, 300 m
-  by default: give ``--env-kwargs course_length=800`` for a 40-s distance that does not
-  saturate), ``immobilised`` or ``pitched_over``; ``duration_s`` says when.
+  time limit, or earlier with ``end_reason`` ``reached_goal`` (the course's end, 1000 m
+  by default, beyond the reach of 40 s), ``immobilised`` or ``pitched_over``;
+  ``duration_s`` says when.
 * ``mean_speed_mps``: ``distance_m / duration_s`` [m/s].
 * ``mean_abs_slip``: mean of ``|slip|`` over the eight wheels and the control steps [-].
 * ``excess_slip_time_s``: time during which *any* wheel's ``|slip|`` exceeds the env's

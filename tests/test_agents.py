@@ -280,6 +280,24 @@ def test_train_save_load_evaluate(tmp_path: Path) -> None:
     assert all(r["end_reason"] == "time_limit" for r in rows)
 
 
+def test_sac_trains_saves_and_evaluates(tmp_path: Path) -> None:
+    """The SAC path: a few hundred steps with VecNormalize, saved, loaded by agents.evaluate."""
+    data = {
+        SAND: {"n_envs": 2, "n_timesteps": 200, "policy": "MlpPolicy", "normalize": True, "learning_starts": 50,
+               "batch_size": 32, "buffer_size": 1000, "train_freq": 4, "gradient_steps": 1,
+               "policy_kwargs": "dict(net_arch=[16, 16])"},
+        "softsoil": {"algo": "sac", "seed": 9, "eval_freq": 0, "checkpoint_freq": 0,
+                     "env_kwargs": {"time_limit": 1.0}},
+    }
+    cfg = tr.config_from_dict(data)
+    result, _, _ = _quiet(tr.train, cfg, tmp_path / "sac", progress_bar=False)
+    assert not result.interrupted and result.timesteps >= 200
+    assert json.loads((tmp_path / "sac" / "meta.json").read_text())["algo"] == "sac"
+    rc, _, err = _quiet(ev.main, ["--policy", str(tmp_path / "sac"), "--episodes", "1", "--env-kwargs",
+                                    "time_limit=1", "--out", str(tmp_path / "eval"), "--no-plots"])
+    assert rc == 0, err
+
+
 def test_ctrl_c_saves_the_model_and_statistics(tmp_path: Path) -> None:
     from stable_baselines3.common.callbacks import BaseCallback
 

@@ -7,13 +7,13 @@
 # works with rl-zoo3 (which ignores the `softsoil:` block):
 #
 #   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-Mixed-v0 --gym-packages softsoil_env \
-#       -conf configs/agents/ppo_mixed.yaml --seed 3 --env-kwargs course_length:1000.0
+#       -conf configs/agents/ppo_mixed.yaml --seed 3 --env-kwargs slip_weight:10.0
 #
 # Starting point: rl-zoo3's continuous-control PPO settings (BipedalWalker/MuJoCo family),
 # with fewer steps per env per update because an episode is only 800 steps.
 SoftSoil/LAV8x8-Mixed-v0:
   n_envs: 8
-  n_timesteps: !!float 2e6   # twice dry sand: a new mix of soils every episode
+  n_timesteps: !!float 1.5e6 # 1.5x dry sand: a new mix of soils every episode
   policy: 'MlpPolicy'
   normalize: true            # VecNormalize on observations and rewards (gamma below)
   n_steps: 256               # per env: 2048 transitions per update
@@ -38,3 +38,5 @@ softsoil:
   env_kwargs:
     course_length: 1000.0    # [m] the fastest vehicle covers ~960 m in 40 s: distance in 40 s never saturates
     stuck_min_time: 10.0     # [s] the paper's profile barely moves the vehicle before 9 s: judge immobilised after 10 s
+    slip_weight: 10.0        # 10x the env's default: at weight 1 a full-torque launch (about 1 s with a wheel
+                             # above 20 % slip) pays for itself in distance, so PPO learned to spin the wheels

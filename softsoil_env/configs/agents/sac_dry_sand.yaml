@@ -5,7 +5,7 @@
 # rl-zoo3 layout (the top-level key is the env id; rl-zoo3 ignores the `softsoil:` block):
 #
 #   python -m rl_zoo3.train --algo sac --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \
-#       -conf configs/agents/sac_dry_sand.yaml --seed 4 --env-kwargs course_length:1000.0
+#       -conf configs/agents/sac_dry_sand.yaml --seed 4 --env-kwargs slip_weight:10.0
 #
 # Starting point: rl-zoo3's SAC settings for continuous control (Pendulum/BipedalWalker family).
 # Slower per env step than PPO on a CPU (a gradient step per transition).
@@ -36,3 +36,5 @@ softsoil:
   env_kwargs:
     course_length: 1000.0    # [m] the fastest vehicle covers ~960 m in 40 s: distance in 40 s never saturates
     stuck_min_time: 10.0     # [s] the paper's profile barely moves the vehicle before 9 s: judge immobilised after 10 s
+    slip_weight: 10.0        # 10x the env's default: at weight 1 a full-torque launch (about 1 s with a wheel
+                             # above 20 % slip) pays for itself in distance, so PPO learned to spin the wheels
