@@ -280,6 +280,22 @@ def test_train_save_load_evaluate(tmp_path: Path) -> None:
     assert all(r["end_reason"] == "time_limit" for r in rows)
 
 
+def test_training_is_reproducible_from_config_and_seed(tmp_path: Path) -> None:
+    """Same config, same seed: the same policy parameters, bit for bit (what makes a
+    shipped policy reproducible from its config and command); another seed differs."""
+    import torch
+
+    def params(seed: int, out: str) -> list[torch.Tensor]:
+        cfg = _tiny_config(eval_freq=0, checkpoint_freq=0, seed=seed)
+        _quiet(tr.train, cfg, tmp_path / out, progress_bar=False)
+        model = tr._algo_class("ppo").load(tmp_path / out / "model.zip", device="cpu")
+        return [p.detach().clone() for p in model.policy.parameters()]
+
+    a, b, c = params(7, "a"), params(7, "b"), params(8, "c")
+    assert all(torch.equal(x, y) for x, y in zip(a, b))
+    assert not all(torch.equal(x, y) for x, y in zip(a, c))
+
+
 def test_sac_trains_saves_and_evaluates(tmp_path: Path) -> None:
     """The SAC path: a few hundred steps with VecNormalize, saved, loaded by agents.evaluate."""
     data = {
