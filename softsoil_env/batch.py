@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from . import soil_tire as st
 from .params import G
-from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation, substep_kernel
+from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation
 from .task import OBS_SIZE, observation_bounds, stuck_window
 from .vehicle import N_WHEELS, _unpack_state
 
@@ -89,7 +89,6 @@ class EpisodeBatch:
         self.max_torque = e0.max_torque
         self.action_mode = e0.action_mode
         self.n_actions = {"per_wheel": N_WHEELS, "per_axle": N_WHEELS // 2, "shared": 1}[self.action_mode]
-        self._kernel_args = self.storage.kernel_args(self.params)
 
     def begin(self, slot: int, sim: Simulation) -> None:
         """Start slot ``slot``'s episode on ``sim`` (built in that slot) and compute its observation."""
@@ -128,16 +127,7 @@ class EpisodeBatch:
 
     def _substeps(self, slots: IntArray) -> None:
         """All physics substeps of one control step for ``slots`` (any thread)."""
-        vehicles = [sim.vehicle for sim in (self.sims[i] for i in slots) if sim is not None]
-        fetches = [v.fetch for v in vehicles]
-        pushes = [v.push_and_step for v in vehicles]
-        args, dt = self._kernel_args, self.params.physics_dt
-        for _ in range(self.substeps):
-            for f in fetches:
-                f()
-            substep_kernel(slots, *args)
-            for push in pushes:
-                push(dt)
+        self.storage.advance(slots, self.substeps, self.params)
 
     def advance(self, slots: IntArray, torques: FloatArray) -> None:
         """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order).
@@ -157,9 +147,6 @@ class EpisodeBatch:
                 f.result()
         else:
             self._substeps(slots)
-        s.count[slots] += self.substeps
-        for i in slots:
-            self.sims[i].vehicle.fetch()
         task_step(slots, s.raw_in, s.native_row, s.io_layout, s.state, s.extra, s.out, s.wheel_state, s.scalars,
                   s.count, self.params.physics_dt, self.static_load, self.weight, self.course_end, self.radius,
                   self.history, self.history_len, self.x_prev, self.e_prev, self.task, self.low, self.high, self.obs,

@@ -28,6 +28,9 @@ from . import soil_tire as st
 from .params import G, ModelParams, ParameterError, _check
 from .terrain import Course, TrackMemory
 from .vehicle import (
+    C_IO_WORDS,
+    C_READ_NUM,
+    C_WRITE_NUM,
     IO_FORCE,
     IO_OUT_STRIDE,
     IO_TORQUE,
@@ -39,6 +42,7 @@ from .vehicle import (
     Vehicle,
     VehicleParams,
     _unpack_state,
+    c_functions,
     io_sizes,
     spring_geometry,
 )
@@ -232,6 +236,48 @@ class SimStorage:
         self.wheel_track = np.array([w % 2 for w in range(N_WHEELS)], dtype=np.int64)
         #: Physics substeps run since the end of each slot's settling.
         self.count = np.zeros(n, dtype=np.int64)
+        #: Each slot's C I/O block and cpSpace address (0: step it from Python).
+        self.c_io = np.zeros((n, C_IO_WORDS), dtype=np.int64)
+        self.c_io32 = self.c_io.view(np.int32)
+        self.space_ptr = np.zeros(n, dtype=np.uint64)
+        self.vehicles: list[Vehicle | None] = [None] * n
+        self._c = c_functions()
+
+    def bind(self, slot: int, vehicle: Vehicle) -> None:
+        """Make ``vehicle`` (built on this slot's I/O rows) the one slot ``slot`` steps."""
+        self.vehicles[slot] = vehicle
+        self.native_row[slot] = vehicle.native_row
+        self.io_layout[slot] = vehicle.io_layout
+        self.suspension[slot] = vehicle.suspension
+        self.space_ptr[slot] = vehicle.bind_c_io(self.c_io[slot]) if self._c is not None else 0
+
+    def advance(self, slots: npt.NDArray[np.int64], n_substeps: int, params: SimulationParams) -> None:
+        """Run ``n_substeps`` physics substeps of ``slots``, then read their bodies into :attr:`state`.
+
+        In one compiled call (:func:`advance_kernel`, no Python and no GIL between
+        substeps) when every slot has its C handles; otherwise from Python through
+        each :class:`~softsoil_env.vehicle.Vehicle`'s batch I/O: the same C calls in
+        the same order, so the same results.
+        """
+        args = self.kernel_args(params)
+        c = self._c
+        if c is not None and bool(np.all(self.space_ptr[slots])):
+            advance_kernel(slots, n_substeps, c.each, c.step, c.get_iterator, c.set_iterator, self.space_ptr,
+                           np.uint64(self.c_io.ctypes.data), self.c_io32, self.count, *args)
+            return
+        vehicles = [v for v in (self.vehicles[i] for i in slots) if v is not None]
+        fetches = [v.fetch for v in vehicles]
+        pushes = [v.push_and_step for v in vehicles]
+        dt = params.physics_dt
+        for _ in range(n_substeps):
+            for f in fetches:
+                f()
+            substep_kernel(slots, *args)
+            for push in pushes:
+                push(dt)
+        self.count[slots] += n_substeps
+        for v in vehicles:
+            v.read_state()
 
     def kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
         """The arguments of :func:`substep_kernel` after ``slots``: ``substep_kernel(slots, *args)``."""
@@ -265,6 +311,46 @@ def substep_kernel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row:
         _substep_slot(slots[j], raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
                       wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
                       speed_floor, fade_speed, out, extra, force, raw_out)
+
+
+@nb.njit(cache=True, nogil=True)
+def advance_kernel(slots: npt.NDArray[np.int64], n_substeps: int, each: Any, step: Any, get_iterator: np.uint64,
+                   set_iterator: np.uint64, space_ptr: npt.NDArray[np.uint64], c_io_base: np.uint64,
+                   c_io32: npt.NDArray[np.int32], count: npt.NDArray[np.int64], raw_in: FloatArray,
+                   native_row: npt.NDArray[np.int64], io_layout: npt.NDArray[np.int64], state: FloatArray,
+                   suspension: FloatArray, wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray,
+                   wheel_state: FloatArray, compaction: FloatArray, cell_segment: npt.NDArray[np.int64],
+                   terrain_table: FloatArray, tire: FloatArray, scalars: FloatArray, dt: float,
+                   relaxation_length: float, speed_floor: float, fade_speed: float, out: FloatArray,
+                   extra: FloatArray, force: FloatArray, raw_out: FloatArray) -> None:
+    """``n_substeps`` whole physics substeps of every slot, pymunk included, in compiled code.
+
+    Per slot and substep: pymunk's batch read (``cpSpaceEachBody`` with the read
+    iterator, into ``raw_in``), :func:`_substep_slot`, pymunk's batch write (the write
+    iterator, from ``raw_out``) and ``cpSpaceStep``; then a last read, unpacked into
+    ``state``. The C structs the iterators use live in the slot's C I/O block
+    (:meth:`~softsoil_env.vehicle.Vehicle.bind_c_io`) at ``c_io_base``.
+    """
+    words = c_io32.shape[1] // 2
+    for j in range(slots.shape[0]):
+        e = slots[j]
+        space = space_ptr[e]
+        block = c_io_base + np.uint64(8 * words * e)
+        read_data = block + np.uint64(8 * 6)
+        write_data = block + np.uint64(8 * 9)
+        for _ in range(n_substeps):
+            c_io32[e, C_READ_NUM] = 0
+            each(space, get_iterator, read_data)
+            _substep_slot(e, raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
+                          wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
+                          speed_floor, fade_speed, out, extra, force, raw_out)
+            c_io32[e, C_WRITE_NUM] = 0
+            each(space, set_iterator, write_data)
+            step(space, dt)
+        count[e] += n_substeps
+        c_io32[e, C_READ_NUM] = 0
+        each(space, get_iterator, read_data)
+        _unpack_state(raw_in[e], native_row[e], io_layout[e], state[e])
 
 
 @nb.njit(cache=True, nogil=True)
@@ -436,9 +522,7 @@ class Simulation:
         self.memory.reset()
         self.vehicle = Vehicle(self.vehicle_params, grade=p.grade, x0=0.0, solver_iterations=p.solver_iterations,
                                raw_in=s.raw_in[i], raw_out=s.raw_out[i])
-        s.native_row[i] = self.vehicle.native_row
-        s.io_layout[i] = self.vehicle.io_layout
-        s.suspension[i] = self.vehicle.suspension
+        s.bind(i, self.vehicle)
         s.state[i] = self.vehicle.state
         self.vehicle.state = s.state[i]
         # slip [-], rolling radius [m], current cell, own deepest sinkage there [m]
@@ -450,8 +534,9 @@ class Simulation:
         self.drive_torque[:] = 0.0
         if settle:
             self._place_on_soil()
-            for _ in range(round(p.settle_time / p.physics_dt)):
-                self.substep()
+            n = round(p.settle_time / p.physics_dt)
+            if n > 0:
+                s.advance(self._slots, n, p)
         self.storage.count[self.slot] = 0
         self._scalars[SC_ENERGY] = 0.0
         if initial_speed != 0.0:
@@ -508,15 +593,7 @@ class Simulation:
     def step(self, drive_torque: npt.ArrayLike) -> None:
         """One control step: hold ``drive_torque`` [N m] per wheel for all substeps."""
         self.set_torque(drive_torque)
-        v = self.vehicle
-        fetch, push = v.fetch, v.push_and_step
-        slots, dt, args = self._slots, self.params.physics_dt, self._kernel_args
-        for _ in range(self.substeps):
-            fetch()
-            substep_kernel(slots, *args)
-            push(dt)
-        self.storage.count[self.slot] += self.substeps
-        v.read_state()
+        self.storage.advance(self._slots, self.substeps, self.params)
 
     def set_torque(self, drive_torque: npt.ArrayLike) -> None:
         """Set the drive torque [N m] per wheel (a scalar for all) held until changed."""

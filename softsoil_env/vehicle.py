@@ -278,6 +278,44 @@ class Vehicle:
         pb.set_space_bodies(self.space, self._flags_write, self._write_buf)
         self.space.step(dt)
 
+    def bind_c_io(self, block: npt.NDArray[np.int64]) -> int:
+        """Lay out this vehicle's C I/O structs in ``block`` (``C_IO_WORDS`` int64, kept alive
+        by the caller) and return the address of its ``cpSpace`` (0: not available).
+
+        The block holds two ``pmFloatArray`` (read into :attr:`raw_in`, write from
+        :attr:`raw_out`), an empty ``pmIntArray`` and the two ``pmBatchedData`` that
+        ``cpSpaceEachBody`` hands to pymunk's batch iterators: what
+        :mod:`pymunk.batch` builds per call, built once, so that compiled code can read,
+        write and step the space with no Python in between
+        (:func:`~softsoil_env.simulation.advance_kernel`). The layout is checked
+        against pymunk's own struct offsets.
+        """
+        c = c_functions()
+        ffi = pb.ffi
+        layout_ok = (ffi.sizeof("pmFloatArray") == 16 and ffi.offsetof("pmFloatArray", "num") == 0
+                     and ffi.offsetof("pmFloatArray", "max") == 4 and ffi.offsetof("pmFloatArray", "arr") == 8
+                     and ffi.sizeof("pmBatchedData") == 24 and ffi.offsetof("pmBatchedData", "intArray") == 0
+                     and ffi.offsetof("pmBatchedData", "floatArray") == 8
+                     and ffi.offsetof("pmBatchedData", "fields") == 16)
+        if c is None or not layout_ok or block.shape != (C_IO_WORDS,) or block.dtype != np.int64 \
+                or not block.flags.c_contiguous:
+            return 0
+        base = block.ctypes.data
+        words = block.view(np.int32)
+        block[:] = 0
+        words[2 * _C_READ_ARRAY + 1] = self.raw_in.shape[0]  # max
+        block[_C_READ_ARRAY + 1] = self.raw_in.ctypes.data
+        n_out = self._write_buf._float_arr.num
+        words[2 * _C_WRITE_ARRAY] = n_out  # num
+        words[2 * _C_WRITE_ARRAY + 1] = n_out  # max
+        block[_C_WRITE_ARRAY + 1] = self.raw_out.ctypes.data
+        for data, array, fields in ((_C_READ_DATA, _C_READ_ARRAY, self._flags_read),
+                                    (_C_WRITE_DATA, _C_WRITE_ARRAY, self._flags_write)):
+            block[data] = base + 8 * _C_INT_ARRAY
+            block[data + 1] = base + 8 * array
+            block[data + 2] = int(fields.value)
+        return int(ffi.cast("uintptr_t", self.space._space))
+
     def fetch(self) -> None:
         """Copy every body's position, velocity, angle and spin into :attr:`raw_in`."""
         self._fetch_public()
@@ -338,6 +376,56 @@ def io_sizes() -> tuple[int, int]:
                              | pb.BodyFields.ANGULAR_VELOCITY)
     lay_w = pb.get_body_layout(pb.BodyFields.FORCE | pb.BodyFields.TORQUE)
     return n * lay.float_stride + _READ_SPARE, n * lay_w.float_stride
+
+
+# --------------------------------------------------------------------------- C-level stepping
+
+#: Words (int64) of a vehicle's C I/O block (see :meth:`Vehicle.bind_c_io`).
+C_IO_WORDS = 12
+_C_READ_ARRAY, _C_WRITE_ARRAY, _C_INT_ARRAY, _C_READ_DATA, _C_WRITE_DATA = 0, 2, 4, 6, 9
+#: int32 index of the read and the write float arrays' ``num`` in a C I/O block.
+C_READ_NUM, C_WRITE_NUM = 2 * _C_READ_ARRAY, 2 * _C_WRITE_ARRAY
+
+
+class CFunctions:
+    """pymunk's C entry points, callable from compiled code (``None`` where unavailable).
+
+    ``each(space, iterator, data)`` is ``cpSpaceEachBody``, ``step(space, dt)`` is
+    ``cpSpaceStep``; ``get_iterator`` / ``set_iterator`` are the addresses of the
+    iterators behind :func:`pymunk.batch.get_space_bodies` / ``set_space_bodies``.
+    Pointers are passed as integers (``size_t``, the same registers as a pointer in the
+    platform's C ABI).
+    """
+
+    def __init__(self) -> None:
+        import ctypes
+
+        import pymunk._chipmunk as chipmunk  # the compiled extension holding Chipmunk
+
+        lib = ctypes.CDLL(chipmunk.__file__)
+
+        def address(name: str) -> int:
+            return int(ctypes.cast(getattr(lib, name), ctypes.c_void_p).value or 0)
+
+        size_t = ctypes.c_size_t
+        self.each = ctypes.CFUNCTYPE(None, size_t, size_t, size_t)(address("cpSpaceEachBody"))
+        self.step = ctypes.CFUNCTYPE(None, size_t, ctypes.c_double)(address("cpSpaceStep"))
+        self.get_iterator = np.uint64(address("pmSpaceBodyGetIteratorFuncBatched"))
+        self.set_iterator = np.uint64(address("pmSpaceBodySetIteratorFuncBatched"))
+        self.ffi = pb.ffi
+
+
+_C_FUNCTIONS: list[CFunctions | None] = []
+
+
+def c_functions() -> CFunctions | None:
+    """The C entry points (loaded once), or ``None`` if this pymunk does not export them."""
+    if not _C_FUNCTIONS:
+        try:
+            _C_FUNCTIONS.append(CFunctions())
+        except (OSError, AttributeError, ImportError):  # pragma: no cover - another pymunk build
+            _C_FUNCTIONS.append(None)
+    return _C_FUNCTIONS[0]
 
 
 # Columns of Vehicle.io_layout.

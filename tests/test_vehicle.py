@@ -20,7 +20,7 @@ import pytest
 from softsoil_env import config, terrain
 from softsoil_env.params import G, ParameterError
 from softsoil_env.simulation import Simulation, SimulationParams
-from softsoil_env.vehicle import N_AXLES, N_WHEELS
+from softsoil_env.vehicle import N_AXLES, N_WHEELS, c_functions
 
 TERRAINS = ("dry_sand", "lean_clay")
 PHYSICS_DT = 0.005
@@ -432,3 +432,21 @@ def test_step_cost_does_not_depend_on_course_length_or_progress() -> None:
     sizes = {k: v.nbytes for k, v in vars(batch.storage).items() if isinstance(v, np.ndarray)}
     assert sizes == sizes0 and batch.history.nbytes == hist0
     assert env.sim.time == pytest.approx(100.0)
+
+
+def test_compiled_stepping_equals_stepping_from_python() -> None:
+    """The whole control step in compiled code (pymunk's C step called from the kernel)
+    and the same step driven from Python through pymunk.batch give bit-identical
+    states: they make the same C calls in the same order."""
+    assert c_functions() is not None, "pymunk's C entry points were not found: only the Python path runs"
+    rng = np.random.default_rng(11)
+    torques = rng.uniform(-500.0, 3000.0, size=(40, N_WHEELS))
+    a, b = make_sim("lean_clay"), make_sim("lean_clay")
+    assert a.storage.space_ptr[0] != 0
+    b.storage.space_ptr[:] = 0  # no C handles: the Python path
+    for tq in torques:
+        a.step(tq)
+        b.step(tq)
+        assert np.array_equal(a.vehicle.state, b.vehicle.state)
+    assert np.array_equal(a.out, b.out) and np.array_equal(a.memory.compaction, b.memory.compaction)
+    assert a.time == b.time and a.energy_drive == b.energy_drive
