@@ -27,7 +27,10 @@ The YAML (``configs/agents/*.yaml``) has two top-level keys:
 * ``softsoil:`` our settings, see :data:`SOFTSOIL_DEFAULTS`: ``algo`` (``ppo`` or
   ``sac``), ``seed``, ``eval_freq`` and ``checkpoint_freq`` (env steps, summed over
   the envs), ``eval_episodes``, ``eval_seed``, ``env_kwargs`` (passed to ``gym.make``),
-  ``vec_env`` (``native`` (default), ``dummy`` or ``subproc``), ``device``, ``torch_threads``.
+  ``vec_env`` (``native`` (default), ``dummy`` or ``subproc``), ``device``, ``torch_threads``,
+  ``init_from`` (a policy directory written by this tool, relative to the working
+  directory: training starts from its network weights and normalisation statistics;
+  the algorithm, network and observation layout must match).
 
 Seeds: the training envs are seeded ``seed, seed + 1, ... seed + n_envs - 1`` at their
 first reset (later episodes draw from those generators), the evaluation env during
@@ -90,6 +93,7 @@ SOFTSOIL_DEFAULTS: dict[str, Any] = {
     "vec_env": "native",
     "device": "cpu",          # a small MLP trains faster on the CPU than on a GPU
     "torch_threads": 1,       # one thread per process: faster for small MLPs, and leaves cores to the envs
+    "init_from": None,        # a policy directory (model.zip + vecnormalize.pkl) to start from, or None
 }
 """Settings under ``softsoil:`` and their defaults. ``eval_freq``/``checkpoint_freq`` are env steps over all
 envs (0 switches them off)."""
@@ -132,6 +136,8 @@ class TrainConfig:
     normalize: bool = True
     normalize_kwargs: dict[str, Any] = field(default_factory=dict)
     """``VecNormalize`` arguments (``gamma`` included)."""
+    init_from: Path | None = None
+    """Policy directory to start from (its weights and normalisation statistics)."""
 
 
 @dataclass(frozen=True)
@@ -273,7 +279,19 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
                        checkpoint_freq=_positive_int(SOFTSOIL_KEY, "checkpoint_freq", s["checkpoint_freq"], True),
                        env_kwargs=dict(env_kwargs), vec_env=str(s["vec_env"]), device=str(s["device"]),
                        torch_threads=_positive_int(SOFTSOIL_KEY, "torch_threads", s["torch_threads"]),
-                       source=source, normalize=normalize, normalize_kwargs=norm_kwargs)
+                       source=source, normalize=normalize, normalize_kwargs=norm_kwargs,
+                       init_from=_init_dir(where, s["init_from"]))
+
+
+def _init_dir(where: str, value: Any) -> Path | None:
+    if value is None:
+        return None
+    d = Path(str(value))
+    missing = [f for f in (MODEL_FILE, VECNORM_FILE) if not (d / f).is_file()]
+    if missing:
+        raise AgentError(f"{where}: {SOFTSOIL_KEY}.init_from = {str(value)!r}: missing {', '.join(missing)} "
+                         "(expected a policy directory written by agents.train)")
+    return d
 
 
 def config_path(name_or_path: str | Path) -> Path:
@@ -555,7 +573,11 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
     venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, monitor_dir=out / "monitor",
                              vec_env=cfg.vec_env)
     if cfg.normalize:
-        venv = VecNormalize(venv, **{"norm_obs": True, "norm_reward": True, **cfg.normalize_kwargs})
+        if cfg.init_from is not None:
+            venv = VecNormalize.load(str(cfg.init_from / VECNORM_FILE), venv)
+            venv.training, venv.norm_reward = True, True
+        else:
+            venv = VecNormalize(venv, **{"norm_obs": True, "norm_reward": True, **cfg.normalize_kwargs})
     tb_dir = None
     if tensorboard:
         if _tensorboard_available():
@@ -564,6 +586,14 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
             print(f"{PROG}: note: --tensorboard: the tensorboard package is not installed; no TensorBoard logs "
                   "(pip install tensorboard)", file=log)
     model = build_model(cfg, venv, tensorboard_log=tb_dir, verbose=verbose)
+    if cfg.init_from is not None:
+        start = _algo_class(cfg.algo).load(str(cfg.init_from / MODEL_FILE), device=cfg.device)
+        try:
+            model.policy.load_state_dict(start.policy.state_dict())
+        except RuntimeError as err:
+            raise AgentError(f"init_from {str(cfg.init_from)!r}: its network does not fit this config "
+                             f"({err})") from None
+        meta["init_from"] = str(cfg.init_from)
     model.set_logger(configure(str(out), ["csv"] + (["tensorboard"] if tb_dir else [])))
 
     TqdmProgress, SavePolicyDir = _callbacks()

@@ -296,6 +296,31 @@ def test_training_is_reproducible_from_config_and_seed(tmp_path: Path) -> None:
     assert not all(torch.equal(x, y) for x, y in zip(a, c))
 
 
+def test_init_from_starts_from_the_given_policy(tmp_path: Path) -> None:
+    """Warm start: with init_from and a zero learning rate, training leaves the starting
+    policy's weights as they were (and normalisation statistics are carried over);
+    a directory without the files is refused by name."""
+    import torch
+
+    _quiet(tr.train, _tiny_config(eval_freq=0, checkpoint_freq=0), tmp_path / "base", progress_bar=False)
+    data = {
+        SAND: {"n_envs": 2, "n_timesteps": 64, "policy": "MlpPolicy", "normalize": True, "n_steps": 32,
+               "batch_size": 32, "n_epochs": 1, "learning_rate": 0.0,
+               "policy_kwargs": "dict(net_arch=dict(pi=[16], vf=[16]), activation_fn=nn.Tanh)"},
+        "softsoil": {"algo": "ppo", "seed": 3, "eval_freq": 0, "checkpoint_freq": 0,
+                     "init_from": str(tmp_path / "base"), "env_kwargs": {"time_limit": 1.0}},
+    }
+    _quiet(tr.train, tr.config_from_dict(data), tmp_path / "warm", progress_bar=False)
+    ppo = tr._algo_class("ppo")
+    base = ppo.load(tmp_path / "base" / "model.zip", device="cpu").policy.state_dict()
+    warm = ppo.load(tmp_path / "warm" / "model.zip", device="cpu").policy.state_dict()
+    assert all(torch.equal(base[k], warm[k]) for k in base)
+    assert json.loads((tmp_path / "warm" / "meta.json").read_text())["init_from"] == str(tmp_path / "base")
+    data["softsoil"]["init_from"] = str(tmp_path / "nowhere")
+    with pytest.raises(AgentError, match=r"init_from.*model\.zip"):
+        tr.config_from_dict(data)
+
+
 def test_sac_trains_saves_and_evaluates(tmp_path: Path) -> None:
     """The SAC path: a few hundred steps with VecNormalize, saved, loaded by agents.evaluate."""
     data = {
@@ -335,7 +360,8 @@ def test_ctrl_c_saves_the_model_and_statistics(tmp_path: Path) -> None:
     assert policy.act(obs, info).shape == (8,)
 
 
-@pytest.mark.parametrize("name", ["ppo_dry_sand", "ppo_lean_clay", "ppo_mixed", "sac_dry_sand"])
+@pytest.mark.parametrize("name", ["ppo_dry_sand_base", "ppo_dry_sand", "ppo_lean_clay_base", "ppo_lean_clay",
+                                  "ppo_mixed", "sac_dry_sand"])
 def test_shipped_configs_load_in_the_rl_zoo_layout(name: str) -> None:
     path = config.preset_dir("agents") / f"{name}.yaml"
     assert tr.config_path(name) == path  # --config takes the shipped name too

@@ -1,19 +1,15 @@
-# PPO on the mixed course (dry sand, lean clay, sandy loam and clayey soil segments
-# of 15-40 m, drawn at each reset; 28 klb, 1000 m, 40 s episodes).
+# PPO on the mixed course (dry sand, lean clay, sandy loam, clayey soil; a new course every
+# episode), from the dry-sand stage-1 policy, 1 M steps with a slip margin.
 #
-#   python -m agents.train --config configs/agents/ppo_mixed.yaml --out runs/ppo_mixed
+#   python -m agents.train --config configs/agents/ppo_mixed.yaml --out agents/policies/ppo_mixed
 #
-# Hyperparameters in the rl-zoo3 layout: the top-level key is the env id, and the same file
-# works with rl-zoo3 (which ignores the `softsoil:` block):
-#
-#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-Mixed-v0 --gym-packages softsoil_env \
-#       -conf configs/agents/ppo_mixed.yaml --seed 3 --env-kwargs slip_weight:10.0
-#
-# Starting point: rl-zoo3's continuous-control PPO settings (BipedalWalker/MuJoCo family),
-# with fewer steps per env per update because an episode is only 800 steps.
+# (from the repository root: init_from is a path). Hyperparameters in the rl-zoo3 layout;
+# rl-zoo3 itself has no warm start, so this stage is agents.train's alone.
+# Trained from scratch (1 M steps) it collapsed to standing still or backing off the start in
+# most episodes: the slip penalty on the softer soils made not moving the safer bet.
 SoftSoil/LAV8x8-Mixed-v0:
   n_envs: 8
-  n_timesteps: !!float 1.5e6 # 1.5x dry sand: a new mix of soils every episode
+  n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
   normalize: true            # VecNormalize on observations and rewards (gamma below)
   n_steps: 256               # per env: 2048 transitions per update
@@ -21,7 +17,7 @@ SoftSoil/LAV8x8-Mixed-v0:
   n_epochs: 10
   gamma: 0.99                # horizon ~100 steps = 5 s of driving
   gae_lambda: 0.95
-  learning_rate: lin_3e-4    # rl-zoo3 schedule: linear from 3e-4 to 0
+  learning_rate: lin_2e-4    # rl-zoo3 schedule: linear from 2e-4 to 0 (fine-tuning)
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5
@@ -31,12 +27,15 @@ SoftSoil/LAV8x8-Mixed-v0:
 # Our settings (agents.train); rl-zoo3 ignores this block.
 softsoil:
   algo: ppo
-  seed: 3                    # training envs 3..10, evaluation env 1003; agents.evaluate uses 10000 on
+  seed: 3                   # training envs 3..10, evaluation env 1003; agents.evaluate uses 10000 on
   eval_freq: 20000           # env steps over all envs
   eval_episodes: 5
   checkpoint_freq: 100000    # env steps over all envs
+  init_from: agents/policies/ppo_dry_sand_base   # start from this policy (its weights and normalisation)
   env_kwargs:
     course_length: 1000.0    # [m] the fastest vehicle covers ~960 m in 40 s: distance in 40 s never saturates
     stuck_min_time: 10.0     # [s] the paper's profile barely moves the vehicle before 9 s: judge immobilised after 10 s
     slip_weight: 10.0        # 10x the env's default: at weight 1 a full-torque launch (about 1 s with a wheel
                              # above 20 % slip) pays for itself in distance, so PPO learned to spin the wheels
+    slip_threshold: 0.15     # [-] penalise slip from 15 %: a margin below the 20 % that evaluation counts as
+                             # excess (stage 1, penalised from 20 %, still crossed 20 % for 0.3 s per episode)
