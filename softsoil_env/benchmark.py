@@ -79,23 +79,29 @@ def batched_rate(env_id: str, num_envs: int, seconds: float, seed: int = 0, **kw
     return rate
 
 
-def step_cost_us(course_length: float, first: int, count: int, seed: int = 0) -> float:
-    """Mean wall time [us] of control steps ``first .. first + count`` of one episode.
+def step_cost_us(course_length: float, first: int, count: int, seed: int = 0,
+                 initial_speed: float = 0.0) -> tuple[float, float]:
+    """Mean wall time [us] of control steps ``first .. first + count`` of one episode, and
+    the mean speed [m/s] over them.
 
-    A constant 10 % torque (about 1.5-2 m/s on dry sand) on a course of
-    ``course_length`` m, no time limit in reach, so that step 10,000 is still mid-course.
+    A constant 10 % torque on dry sand, on a course of ``course_length`` m, no time
+    limit in reach, so that step 10,000 is still mid-course; ``initial_speed`` [m/s]
+    starts the vehicle at its cruising speed, so that early and late steps compare at
+    the same speed.
     """
-    env = SoftSoilEnv(course_length=course_length, time_limit=1e6, stuck_min_time=1e3)
+    env = SoftSoilEnv(course_length=course_length, time_limit=1e6, stuck_min_time=1e3, initial_speed=initial_speed)
     env.reset(seed=seed)
     a = np.full(env.action_space.shape or (1,), 0.1, dtype=np.float32)
     for _ in range(first):
         env.step(a)
+    speed = 0.0
     t0 = time.perf_counter()
     for _ in range(count):
         _, _, term, trunc, info = env.step(a)
+        speed += info["speed_mps"]
         if term or trunc:
             raise RuntimeError(f"episode ended at {info['position_m']:.1f} m: lengthen the course")
-    return (time.perf_counter() - t0) / count * 1e6
+    return (time.perf_counter() - t0) / count * 1e6, speed / count
 
 
 def _worker(spec: dict[str, Any]) -> dict[str, Any]:
@@ -110,7 +116,9 @@ def _worker(spec: dict[str, Any]) -> dict[str, Any]:
     elif kind == "batched":
         rate = batched_rate(spec["env"], spec["num_envs"], spec["seconds"])
     elif kind == "scaling":
-        return {"cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"])
+        _, cruise = step_cost_us(20000.0, 9_000, 1000)  # the cruising speed at 10 % torque
+        return {"cruise": cruise,
+                "cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"], initial_speed=cruise)
                          for L, s in ((100.0, 10), (1000.0, 10), (20000.0, 10), (20000.0, 10_000))}}
     else:
         raise ValueError(f"unknown worker kind {kind!r}")
@@ -172,12 +180,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"marginal memory of one more env: {(r1['rss_mb'] - r0['rss_mb']) / (n1 - n0):.2f} MB "
               f"(batch of {n1} vs {n0})")
     if args.scaling:
-        cost = _run({"kind": "scaling", "count": 200})["cost"]
-        print("\nper-step cost [us] (constant 10 % torque on dry sand, 200 steps each):")
-        print(f"  100 m course, steps 10-210:        {cost['100:10']:8.1f}")
-        print(f"  1 km course, steps 10-210:         {cost['1000:10']:8.1f}")
-        print(f"  20 km course, steps 10-210:        {cost['20000:10']:8.1f}")
-        print(f"  20 km course, steps 10000-10200:   {cost['20000:10000']:8.1f}")
+        sc = _run({"kind": "scaling", "count": 400})
+        cost = sc["cost"]
+        print(f"\nper-step cost [us] (constant 10 % torque on dry sand from its cruising speed, "
+              f"{sc['cruise']:.2f} m/s; 400 steps each; mean speed over them):")
+        for key, label in (("100:10", "100 m course, steps 10-410"), ("1000:10", "1 km course, steps 10-410"),
+                           ("20000:10", "20 km course, steps 10-410"),
+                           ("20000:10000", "20 km course, steps 10000-10400")):
+            us, v = cost[key]
+            print(f"  {label:<34} {us:8.1f}   ({v:.2f} m/s)")
     print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}")
     return 0

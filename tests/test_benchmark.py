@@ -22,7 +22,8 @@ def test_worker_reports_memory(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_step_cost_helper_runs_mid_course() -> None:
-    assert benchmark.step_cost_us(100.0, 5, 5) > 0.0
+    us, speed = benchmark.step_cost_us(100.0, 5, 5, initial_speed=1.0)
+    assert us > 0.0 and 0.5 < speed < 2.0
 
 
 def test_relative_error() -> None:
