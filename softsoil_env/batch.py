@@ -26,7 +26,7 @@ import numpy.typing as npt
 from . import soil_tire as st
 from .params import G
 from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation
-from .task import OBS_SIZE, observation_bounds, stuck_window
+from .task import OBS_SIZE, SLIP_PENALTIES, observation_bounds, stuck_window
 from .vehicle import N_WHEELS, _unpack_state
 
 if TYPE_CHECKING:
@@ -43,7 +43,7 @@ T_PROGRESS, T_SLIP, T_ENERGY = range(3)
 F_REACHED, F_STUCK, F_PITCHED = range(3)
 # Entries of the task parameter vector.
 (P_PROGRESS_W, P_SLIP_THR, P_SLIP_W, P_ENERGY_W, P_STUCK_MIN_T, P_STUCK_DIST, P_STUCK_DEPTH,
- P_PITCH_LIMIT) = range(8)
+ P_PITCH_LIMIT, P_SLIP_MODE) = range(9)
 
 
 class EpisodeBatch:
@@ -72,7 +72,8 @@ class EpisodeBatch:
         rp = e0.reward_params
         self.window = stuck_window(rp, self.params.control_dt)
         self.task = np.array([rp.progress_weight, rp.slip_threshold, rp.slip_weight, rp.energy_weight,
-                              rp.stuck_min_time, rp.stuck_distance, rp.stuck_depth, rp.pitch_limit])
+                              rp.stuck_min_time, rp.stuck_distance, rp.stuck_depth, rp.pitch_limit,
+                              SLIP_PENALTIES[rp.slip_penalty]])
         self.history = np.zeros((n, self.window + 1))
         self.history_len = np.zeros(n, dtype=np.int64)
         self.x_prev = np.zeros(n)
@@ -220,11 +221,12 @@ def task_step(slots: IntArray, raw_in: FloatArray, native_row: IntArray, io_layo
     """After a control step of ``slots``: body states, observations, reward terms and episode-end flags.
 
     Reward terms (:mod:`~softsoil_env.task`): progress of the first axle times its
-    weight; minus the slip weight times the mean over wheels of
-    ``max(|slip| - threshold, 0)``; minus the energy weight times the positive drive
-    work of the step per newton of weight. Flags: reached the course end; immobilised
-    (less than ``stuck_distance`` in the last ``stuck_time`` after ``stuck_min_time``, or
-    mean wheel depth past ``stuck_depth`` radii); pitched past the limit.
+    weight; minus the slip weight times the slip measure (the mean or the largest over
+    wheels of ``max(|slip| - threshold, 0)``, or 1 if any wheel exceeds it); minus the
+    energy weight times the positive drive work of the step per newton of weight.
+    Flags: reached the course end; immobilised (less than ``stuck_distance`` in the
+    last ``stuck_time`` after ``stuck_min_time``, or mean wheel depth past
+    ``stuck_depth`` radii); pitched past the limit.
     """
     for j in range(slots.shape[0]):
         e = slots[j]
@@ -236,12 +238,22 @@ def task_step(slots: IntArray, raw_in: FloatArray, native_row: IntArray, io_layo
         x = state[e, 1, 0]
         energy = scalars[e, SC_ENERGY]
         excess = 0.0
+        worst = 0.0
         depth = 0.0
         for w in range(N_WHEELS):
-            excess += max(abs(extra[e, w, W_SLIP]) - task[P_SLIP_THR], 0.0)
+            x_w = max(abs(extra[e, w, W_SLIP]) - task[P_SLIP_THR], 0.0)
+            excess += x_w
+            worst = max(worst, x_w)
             depth += out[e, w, st.O_DEPTH]
+        mode = task[P_SLIP_MODE]
+        if mode == 1.0:
+            slip_measure = worst
+        elif mode == 2.0:
+            slip_measure = 1.0 if worst > 0.0 else 0.0
+        else:
+            slip_measure = excess / N_WHEELS
         terms[e, T_PROGRESS] = task[P_PROGRESS_W] * (x - x_prev[e])
-        terms[e, T_SLIP] = -task[P_SLIP_W] * (excess / N_WHEELS)
+        terms[e, T_SLIP] = -task[P_SLIP_W] * slip_measure
         terms[e, T_ENERGY] = -task[P_ENERGY_W] * max(energy - e_prev[e], 0.0) / weight[e]
         x_prev[e] = x
         e_prev[e] = energy

@@ -64,7 +64,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     Per control step, the sum of three terms, each in ``info`` on reset (zero) and step:
 
     * ``reward_progress = progress_weight * dx``: metres advanced by the first axle;
-    * ``reward_slip = -slip_weight * mean_w max(|slip_w| - slip_threshold, 0)``;
+    * ``reward_slip = -slip_weight * mean_w max(|slip_w| - slip_threshold, 0)``
+      (``slip_penalty="mean"``; ``"max"``: the largest wheel's excess; ``"any"``: 1 if
+      any wheel's ``|slip|`` exceeds ``slip_threshold``, so the penalty counts time in
+      excess slip);
     * ``reward_energy = -energy_weight * E_drive / (GVW g)``: positive drive work of
       the step [J] per newton of vehicle weight (a height in metres).
 
@@ -102,7 +105,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     ``physics_dt`` (s, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg``,
     ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
     (m/s or a (low, high) range), the reward and termination weights of
-    :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``,
+    :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,
     ``energy_weight``, ``progress_weight``, ``stuck_time``, ``stuck_distance``,
     ``stuck_min_time``, ``stuck_depth``, ``pitch_limit_deg``), ``render_mode``.
 
@@ -131,7 +134,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  control_hz: float = 20.0, physics_dt: float = 0.005, settle_time: float = 0.25,
                  grade_deg: float = 0.0, time_limit: float = 40.0, soil_scatter: float = 0.05,
                  initial_speed: float | tuple[float, float] = 0.0, slip_threshold: float = 0.2,
-                 slip_weight: float = 1.0, energy_weight: float = 0.5, progress_weight: float = 1.0,
+                 slip_weight: float = 1.0, slip_penalty: str = "mean", energy_weight: float = 0.5,
+                 progress_weight: float = 1.0,
                  stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 10.0,
                  stuck_depth: float = 0.9, pitch_limit_deg: float = 45.0, render_mode: str | None = None) -> None:
         if action_mode not in ACTION_MODES:
@@ -167,7 +171,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.sim_params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz,
                                            settle_time=settle_time, grade=math.radians(grade_deg))
         self.reward_params = RewardParams(progress_weight=progress_weight, slip_threshold=slip_threshold,
-                                          slip_weight=slip_weight, energy_weight=energy_weight,
+                                          slip_weight=slip_weight, slip_penalty=slip_penalty,
+                                          energy_weight=energy_weight,
                                           stuck_time=stuck_time, stuck_distance=stuck_distance,
                                           stuck_min_time=stuck_min_time, stuck_depth=stuck_depth,
                                           pitch_limit=math.radians(pitch_limit_deg))

@@ -12,11 +12,14 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .params import G, _check
+from .params import G, ParameterError, _check
 from .simulation import Simulation
 from .vehicle import N_WHEELS
 
 FloatArray = npt.NDArray[np.float64]
+
+#: The slip penalty's measures (:attr:`RewardParams.slip_penalty`), by their code in the compiled task.
+SLIP_PENALTIES = {"mean": 0, "max": 1, "any": 2}
 
 #: Observation layout: (name, count, low, high, unit).
 OBSERVATION_LAYOUT: tuple[tuple[str, int, float, float, str], ...] = (
@@ -65,7 +68,12 @@ class RewardParams:
     slip_threshold: float = 0.2
     """Slip beyond which the slip penalty applies [-]."""
     slip_weight: float = 1.0
-    """Penalty per control step on the mean over wheels of ``max(|slip| - threshold, 0)`` [-]."""
+    """Weight of the slip penalty per control step (see ``slip_penalty``) [-]."""
+    slip_penalty: str = "mean"
+    """What the slip penalty measures per control step: ``"mean"``, the mean over wheels of
+    ``max(|slip| - threshold, 0)``; ``"max"``, the largest of those excesses; ``"any"``,
+    1 if any wheel's ``|slip|`` exceeds the threshold, else 0 (so that the penalty
+    counts the time in excess slip, as the evaluation does)."""
     energy_weight: float = 0.5
     """Penalty on drive energy per control step divided by the vehicle weight [1/m] (J/N = m)."""
     stuck_time: float = 3.0
@@ -80,6 +88,8 @@ class RewardParams:
     """|pitch| beyond which the vehicle has pitched over [rad]."""
 
     def __post_init__(self) -> None:
+        if self.slip_penalty not in SLIP_PENALTIES:
+            raise ParameterError(f"reward.slip_penalty = {self.slip_penalty!r}: expected one of {list(SLIP_PENALTIES)}")
         for name, lo, hi, unit in (("progress_weight", 0.0, 1e3, ""), ("slip_threshold", 0.0, 1.0, "[-]"),
                                    ("slip_weight", 0.0, 1e3, ""), ("energy_weight", 0.0, 1e3, ""),
                                    ("stuck_time", 0.05, 1e3, "[s]"), ("stuck_distance", 0.0, 1e3, "[m]"),
@@ -124,8 +134,14 @@ def reward_terms(params: RewardParams, slip: FloatArray, weight: float, progress
         drive_energy: Drive energy spent over the step [J] (positive work of the wheel torques).
     """
     excess = np.maximum(np.abs(slip) - params.slip_threshold, 0.0)
+    if params.slip_penalty == "max":
+        measure = float(np.max(excess))
+    elif params.slip_penalty == "any":
+        measure = float(np.any(excess > 0.0))
+    else:
+        measure = float(np.mean(excess))
     return {
         "reward_progress": params.progress_weight * progress,
-        "reward_slip": -params.slip_weight * float(np.mean(excess)),
+        "reward_slip": -params.slip_weight * measure,
         "reward_energy": -params.energy_weight * max(drive_energy, 0.0) / weight,
     }

@@ -122,6 +122,7 @@ def test_batched_env_is_deterministic_and_seeds_matter() -> None:
     ({"num_envs": 2, "max_episode_steps": 0}, "max_episode_steps"),
     ({"num_envs": 2, "render_mode": "human"}, "render_mode"),
     ({"num_envs": 2, "threads": 0}, "threads"),
+    ({"num_envs": 2, "slip_penalty": "median"}, "slip_penalty"),
 ])
 def test_bad_batched_env_arguments_raise(kwargs: dict, needle: str) -> None:
     with pytest.raises(ParameterError, match=needle):
@@ -195,15 +196,19 @@ def test_sb3_adapter_matches_the_single_env_and_trains() -> None:
 # --------------------------------------------------------------------------- the compiled task vs task.py
 
 
-def test_compiled_observation_and_reward_agree_with_task_module() -> None:
+@pytest.mark.parametrize("penalty", ["mean", "max", "any"])
+def test_compiled_observation_and_reward_agree_with_task_module(penalty: str) -> None:
     """The batch's compiled observation and reward terms equal task.observe and
-    task.reward_terms (the readable reference) for the same simulation state."""
+    task.reward_terms (the readable reference) for the same simulation state, for
+    each slip penalty; full torque on sand makes the slip exceed a 5 % threshold, so
+    the penalty is not trivially zero."""
     from softsoil_env.task import observe, reward_terms
 
-    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0").unwrapped
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", slip_penalty=penalty, slip_threshold=0.05).unwrapped
     env.reset(seed=2)
     sim = env.sim
     a = np.full(8, 1.0, dtype=np.float32)
+    penalised = 0
     for _ in range(30):
         x0, e0 = sim.position, sim.energy_drive
         obs, reward, *_, info = env.step(a)
@@ -213,3 +218,5 @@ def test_compiled_observation_and_reward_agree_with_task_module() -> None:
         for k, v in ref.items():
             assert info[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
         assert reward == pytest.approx(sum(ref.values()), rel=1e-12, abs=1e-15)
+        penalised += ref["reward_slip"] < 0.0
+    assert penalised > 0, "the slip penalty never applied"

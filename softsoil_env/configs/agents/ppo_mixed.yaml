@@ -35,7 +35,10 @@ softsoil:
   env_kwargs:
     course_length: 1000.0    # [m] the fastest vehicle covers ~960 m in 40 s: distance in 40 s never saturates
     stuck_min_time: 10.0     # [s] the paper's profile barely moves the vehicle before 9 s: judge immobilised after 10 s
-    slip_weight: 10.0        # 10x the env's default: at weight 1 a full-torque launch (about 1 s with a wheel
-                             # above 20 % slip) pays for itself in distance, so PPO learned to spin the wheels
-    slip_threshold: 0.15     # [-] penalise slip from 15 %: a margin below the 20 % that evaluation counts as
-                             # excess (stage 1, penalised from 20 %, still crossed 20 % for 0.3 s per episode)
+    slip_penalty: any        # 1 per step with any wheel's |slip| above the threshold: the time in excess slip
+                             # itself. With the default (the mean over wheels of the excess) at weight 10,
+                             # stage 1 drove the front-right wheel, on virgin soil, at full torque and 20-22 %
+                             # slip for about 0.3 s an episode while accelerating (0.7 s after 0.5 M steps more
+                             # at weight 10 and 0.3 s at weight 40, both with the 15 % margin below)
+    slip_weight: 1.0         # per step in excess: 20 per second, against about 17 m of progress per second
+    slip_threshold: 0.15     # [-] a margin below the 20 % that the evaluation counts as excess
