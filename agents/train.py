@@ -30,7 +30,9 @@ The YAML (``configs/agents/*.yaml``) has two top-level keys:
   ``vec_env`` (``native`` (default), ``dummy`` or ``subproc``), ``device``, ``torch_threads``,
   ``init_from`` (a policy directory written by this tool, relative to the working
   directory: training starts from its network weights and normalisation statistics;
-  the algorithm, network and observation layout must match).
+  the algorithm, network and observation layout must match), ``init_log_std`` (with
+  ``init_from``: restart the actions' log standard deviation there, so that a policy
+  whose actions sit at the limits explores back below them).
 
 Seeds: the training envs are seeded ``seed, seed + 1, ... seed + n_envs - 1`` at their
 first reset (later episodes draw from those generators), the evaluation env during
@@ -94,6 +96,7 @@ SOFTSOIL_DEFAULTS: dict[str, Any] = {
     "device": "cpu",          # a small MLP trains faster on the CPU than on a GPU
     "torch_threads": 1,       # one thread per process: faster for small MLPs, and leaves cores to the envs
     "init_from": None,        # a policy directory (model.zip + vecnormalize.pkl) to start from, or None
+    "init_log_std": None,     # with init_from: reset the policy's log standard deviation to this (more exploration)
 }
 """Settings under ``softsoil:`` and their defaults. ``eval_freq``/``checkpoint_freq`` are env steps over all
 envs (0 switches them off)."""
@@ -138,6 +141,8 @@ class TrainConfig:
     """``VecNormalize`` arguments (``gamma`` included)."""
     init_from: Path | None = None
     """Policy directory to start from (its weights and normalisation statistics)."""
+    init_log_std: float | None = None
+    """With ``init_from``: the log standard deviation of the actions to restart exploration from."""
 
 
 @dataclass(frozen=True)
@@ -280,7 +285,18 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
                        env_kwargs=dict(env_kwargs), vec_env=str(s["vec_env"]), device=str(s["device"]),
                        torch_threads=_positive_int(SOFTSOIL_KEY, "torch_threads", s["torch_threads"]),
                        source=source, normalize=normalize, normalize_kwargs=norm_kwargs,
-                       init_from=_init_dir(where, s["init_from"]))
+                       init_from=_init_dir(where, s["init_from"]),
+                       init_log_std=_init_log_std(where, s["init_log_std"], s["init_from"]))
+
+
+def _init_log_std(where: str, value: Any, init_from: Any) -> float | None:
+    if value is None:
+        return None
+    if init_from is None or isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not -5.0 <= value <= 1.0:
+        raise AgentError(f"{where}: {SOFTSOIL_KEY}.init_log_std = {value!r}: expected a number in [-5, 1], "
+                         "with init_from")
+    return float(value)
 
 
 def _init_dir(where: str, value: Any) -> Path | None:
@@ -594,6 +610,13 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
             raise AgentError(f"init_from {str(cfg.init_from)!r}: its network does not fit this config "
                              f"({err})") from None
         meta["init_from"] = str(cfg.init_from)
+        if cfg.init_log_std is not None:
+            log_std = getattr(model.policy, "log_std", None)
+            if log_std is None:
+                raise AgentError(f"init_log_std: the {cfg.algo} policy has no log_std parameter")
+            with torch.no_grad():
+                log_std.fill_(cfg.init_log_std)
+            meta["init_log_std"] = cfg.init_log_std
     model.set_logger(configure(str(out), ["csv"] + (["tensorboard"] if tb_dir else [])))
 
     TqdmProgress, SavePolicyDir = _callbacks()

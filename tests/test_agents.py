@@ -316,8 +316,17 @@ def test_init_from_starts_from_the_given_policy(tmp_path: Path) -> None:
     warm = ppo.load(tmp_path / "warm" / "model.zip", device="cpu").policy.state_dict()
     assert all(torch.equal(base[k], warm[k]) for k in base)
     assert json.loads((tmp_path / "warm" / "meta.json").read_text())["init_from"] == str(tmp_path / "base")
+    # init_log_std resets exploration and leaves the rest of the policy as it was.
+    data["softsoil"]["init_log_std"] = -0.5
+    _quiet(tr.train, tr.config_from_dict(data), tmp_path / "explore", progress_bar=False)
+    again = ppo.load(tmp_path / "explore" / "model.zip", device="cpu").policy.state_dict()
+    assert torch.all(again["log_std"] == -0.5) and not torch.all(base["log_std"] == -0.5)
+    assert all(torch.equal(base[k], again[k]) for k in base if k != "log_std")
     data["softsoil"]["init_from"] = str(tmp_path / "nowhere")
     with pytest.raises(AgentError, match=r"init_from.*model\.zip"):
+        tr.config_from_dict(data)
+    data["softsoil"]["init_from"] = None
+    with pytest.raises(AgentError, match="init_log_std"):
         tr.config_from_dict(data)
 
 
