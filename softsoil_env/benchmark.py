@@ -35,6 +35,8 @@ import softsoil_env  # noqa: F401  (registers the ids)
 from softsoil_env.env import SoftSoilEnv
 
 PEER = "BipedalWalker-v3"
+SCALING_START_SPEED = 5.0
+"""Initial speed of the ``--scaling`` runs [m/s] (a 100 m course holds 210 steps at it)."""
 
 
 def _peak_rss_mb() -> float:
@@ -86,8 +88,8 @@ def step_cost_us(course_length: float, first: int, count: int, seed: int = 0,
 
     A constant 10 % torque on dry sand, on a course of ``course_length`` m, no time
     limit in reach, so that step 10,000 is still mid-course; ``initial_speed`` [m/s]
-    starts the vehicle at its cruising speed, so that early and late steps compare at
-    the same speed.
+    gives the vehicle a running start (it still speeds up slowly at this torque: the
+    late steps run faster, which, if anything, costs more cell writes per substep).
     """
     env = SoftSoilEnv(course_length=course_length, time_limit=1e6, stuck_min_time=1e3, initial_speed=initial_speed)
     env.reset(seed=seed)
@@ -116,9 +118,8 @@ def _worker(spec: dict[str, Any]) -> dict[str, Any]:
     elif kind == "batched":
         rate = batched_rate(spec["env"], spec["num_envs"], spec["seconds"])
     elif kind == "scaling":
-        _, cruise = step_cost_us(20000.0, 9_000, 1000)  # the cruising speed at 10 % torque
-        return {"cruise": cruise,
-                "cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"], initial_speed=cruise)
+        return {"start_speed": SCALING_START_SPEED,
+                "cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"], initial_speed=SCALING_START_SPEED)
                          for L, s in ((100.0, 10), (1000.0, 10), (20000.0, 10), (20000.0, 10_000))}}
     else:
         raise ValueError(f"unknown worker kind {kind!r}")
@@ -180,13 +181,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"marginal memory of one more env: {(r1['rss_mb'] - r0['rss_mb']) / (n1 - n0):.2f} MB "
               f"(batch of {n1} vs {n0})")
     if args.scaling:
-        sc = _run({"kind": "scaling", "count": 400})
+        sc = _run({"kind": "scaling", "count": 200})
         cost = sc["cost"]
-        print(f"\nper-step cost [us] (constant 10 % torque on dry sand from its cruising speed, "
-              f"{sc['cruise']:.2f} m/s; 400 steps each; mean speed over them):")
-        for key, label in (("100:10", "100 m course, steps 10-410"), ("1000:10", "1 km course, steps 10-410"),
-                           ("20000:10", "20 km course, steps 10-410"),
-                           ("20000:10000", "20 km course, steps 10000-10400")):
+        print(f"\nper-step cost [us] (constant 10 % torque on dry sand from {sc['start_speed']:g} m/s; "
+              "200 steps each; mean speed over them):")
+        for key, label in (("100:10", "100 m course, steps 10-210"), ("1000:10", "1 km course, steps 10-210"),
+                           ("20000:10", "20 km course, steps 10-210"),
+                           ("20000:10000", "20 km course, steps 10000-10200")):
             us, v = cost[key]
             print(f"  {label:<34} {us:8.1f}   ({v:.2f} m/s)")
     print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "

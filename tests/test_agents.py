@@ -369,8 +369,7 @@ def test_ctrl_c_saves_the_model_and_statistics(tmp_path: Path) -> None:
     assert policy.act(obs, info).shape == (8,)
 
 
-@pytest.mark.parametrize("name", ["ppo_dry_sand_base", "ppo_dry_sand", "ppo_lean_clay_base", "ppo_lean_clay",
-                                  "ppo_mixed", "sac_dry_sand"])
+@pytest.mark.parametrize("name", ["ppo_dry_sand", "ppo_lean_clay", "ppo_mixed", "sac_dry_sand"])
 def test_shipped_configs_load_in_the_rl_zoo_layout(name: str) -> None:
     path = config.preset_dir("agents") / f"{name}.yaml"
     assert tr.config_path(name) == path  # --config takes the shipped name too

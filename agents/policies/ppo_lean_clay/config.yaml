@@ -1,16 +1,16 @@
-# PPO on dry sand (the paper's Table 2 soil, 28 klb, 1000 m course, 40 s episodes).
+# PPO on lean clay (the paper's Table 2 soil, 350 kPa tires, 28 klb, 1000 m course, 40 s episodes).
 #
-#   python -m agents.train --config configs/agents/ppo_dry_sand.yaml --out runs/ppo_dry_sand
+#   python -m agents.train --config configs/agents/ppo_lean_clay.yaml --out agents/policies/ppo_lean_clay
 #
 # Hyperparameters in the rl-zoo3 layout: the top-level key is the env id, and the same file
 # works with rl-zoo3 (which ignores the `softsoil:` block):
 #
-#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \
-#       -conf configs/agents/ppo_dry_sand.yaml --seed 1 --env-kwargs slip_weight:10.0
+#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-LeanClay-v0 --gym-packages softsoil_env \
+#       -conf configs/agents/ppo_lean_clay.yaml --seed 2 --env-kwargs slip_weight:10.0
 #
 # Starting point: rl-zoo3's continuous-control PPO settings (BipedalWalker/MuJoCo family),
 # with fewer steps per env per update because an episode is only 800 steps.
-SoftSoil/LAV8x8-DrySand-v0:
+SoftSoil/LAV8x8-LeanClay-v0:
   n_envs: 8
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
@@ -30,7 +30,7 @@ SoftSoil/LAV8x8-DrySand-v0:
 # Our settings (agents.train); rl-zoo3 ignores this block.
 softsoil:
   algo: ppo
-  seed: 1                    # training envs 1..8, evaluation env 1001; agents.evaluate uses 10000 on
+  seed: 2                    # training envs 2..9, evaluation env 1002; agents.evaluate uses 10000 on
   eval_freq: 20000           # env steps over all envs
   eval_episodes: 5
   checkpoint_freq: 100000    # env steps over all envs

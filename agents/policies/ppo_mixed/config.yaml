@@ -1,16 +1,13 @@
-# PPO on lean clay (the paper's Table 2 soil, 350 kPa tires, 28 klb, 1000 m course, 40 s episodes).
+# PPO on the mixed course (dry sand, lean clay, sandy loam, clayey soil segments, a new course
+# every episode; 28 klb, 1000 m, 40 s), starting from the dry-sand policy, same reward.
 #
-#   python -m agents.train --config configs/agents/ppo_lean_clay.yaml --out runs/ppo_lean_clay
+#   python -m agents.train --config configs/agents/ppo_mixed.yaml --out agents/policies/ppo_mixed
 #
-# Hyperparameters in the rl-zoo3 layout: the top-level key is the env id, and the same file
-# works with rl-zoo3 (which ignores the `softsoil:` block):
-#
-#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-LeanClay-v0 --gym-packages softsoil_env \
-#       -conf configs/agents/ppo_lean_clay.yaml --seed 2 --env-kwargs slip_weight:10.0
-#
-# Starting point: rl-zoo3's continuous-control PPO settings (BipedalWalker/MuJoCo family),
-# with fewer steps per env per update because an episode is only 800 steps.
-SoftSoil/LAV8x8-LeanClay-v0:
+# (from the repository root: init_from is a path; train ppo_dry_sand first, or use the shipped
+# one). Trained from scratch with these settings (1 M steps) it collapsed: in most episodes it
+# stood still or backed off the start, the slip penalty on the softer soils making not moving
+# the safer bet. Hyperparameters in the rl-zoo3 layout; rl-zoo3 has no warm start.
+SoftSoil/LAV8x8-Mixed-v0:
   n_envs: 8
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
@@ -30,10 +27,11 @@ SoftSoil/LAV8x8-LeanClay-v0:
 # Our settings (agents.train); rl-zoo3 ignores this block.
 softsoil:
   algo: ppo
-  seed: 2                    # training envs 2..9, evaluation env 1002; agents.evaluate uses 10000 on
+  seed: 3                    # training envs 3..10, evaluation env 1003; agents.evaluate uses 10000 on
   eval_freq: 20000           # env steps over all envs
   eval_episodes: 5
   checkpoint_freq: 100000    # env steps over all envs
+  init_from: agents/policies/ppo_dry_sand   # start from the dry-sand policy (weights and normalisation)
   env_kwargs:
     course_length: 1000.0    # [m] the fastest vehicle covers ~960 m in 40 s: distance in 40 s never saturates
     stuck_min_time: 10.0     # [s] the paper's profile barely moves the vehicle before 9 s: judge immobilised after 10 s

@@ -1,13 +1,12 @@
-# PPO on dry sand (the paper's Table 2 soil, 28 klb, 1000 m course, 40 s episodes). Stage 1 of 2: learns to drive (stage 2,
-# ppo_dry_sand.yaml, starts from this policy and teaches it a slip margin).
+# PPO on dry sand (the paper's Table 2 soil, 28 klb, 1000 m course, 40 s episodes).
 #
-#   python -m agents.train --config configs/agents/ppo_dry_sand_base.yaml --out agents/policies/ppo_dry_sand_base
+#   python -m agents.train --config configs/agents/ppo_dry_sand.yaml --out agents/policies/ppo_dry_sand
 #
 # Hyperparameters in the rl-zoo3 layout: the top-level key is the env id, and the same file
 # works with rl-zoo3 (which ignores the `softsoil:` block):
 #
 #   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \
-#       -conf configs/agents/ppo_dry_sand_base.yaml --seed 1 --env-kwargs slip_weight:10.0
+#       -conf configs/agents/ppo_dry_sand.yaml --seed 1 --env-kwargs slip_weight:10.0
 #
 # Starting point: rl-zoo3's continuous-control PPO settings (BipedalWalker/MuJoCo family),
 # with fewer steps per env per update because an episode is only 800 steps.
