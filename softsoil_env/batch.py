@@ -27,7 +27,7 @@ from . import soil_tire as st
 from .params import G
 from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation
 from .task import OBS_SIZE, SLIP_PENALTIES, observation_bounds, stuck_window
-from .vehicle import N_WHEELS, _unpack_state
+from .vehicle import N_WHEELS
 
 if TYPE_CHECKING:
     from .env import SoftSoilEnv
@@ -88,8 +88,7 @@ class EpisodeBatch:
         self.low, self.high = observation_bounds()
         self.all_slots = np.arange(n, dtype=np.int64)
         self.max_torque = e0.max_torque
-        self.action_mode = e0.action_mode
-        self.n_actions = {"per_wheel": N_WHEELS, "per_axle": N_WHEELS // 2, "shared": 1}[self.action_mode]
+        self.n_actions = int(np.prod(e0.action_space.shape or (1,)))
 
     def begin(self, slot: int, sim: Simulation) -> None:
         """Start slot ``slot``'s episode on ``sim`` (built in that slot) and compute its observation."""
@@ -148,7 +147,7 @@ class EpisodeBatch:
                 f.result()
         else:
             self._substeps(slots)
-        task_step(slots, s.raw_in, s.native_row, s.io_layout, s.state, s.extra, s.out, s.wheel_state, s.scalars,
+        task_step(slots, s.state, s.extra, s.out, s.wheel_state, s.scalars,
                   s.count, self.params.physics_dt, self.static_load, self.weight, self.course_end, self.radius,
                   self.history, self.history_len, self.x_prev, self.e_prev, self.task, self.low, self.high, self.obs,
                   self.terms, self.flags)
@@ -211,14 +210,14 @@ def observe_slots(slots: IntArray, state: FloatArray, extra: FloatArray, out: Fl
 
 
 @nb.njit(cache=True)
-def task_step(slots: IntArray, raw_in: FloatArray, native_row: IntArray, io_layout: IntArray, state: FloatArray,
-              extra: FloatArray, out: FloatArray, wheel_state: FloatArray, scalars: FloatArray, count: IntArray,
-              physics_dt: float, static_load: FloatArray, weight: FloatArray, course_end: FloatArray,
-              radius: FloatArray, history: FloatArray, history_len: IntArray, x_prev: FloatArray,
-              e_prev: FloatArray, task: FloatArray, low: npt.NDArray[np.float32],
-              high: npt.NDArray[np.float32], obs: npt.NDArray[np.float32], terms: FloatArray,
-              flags: npt.NDArray[np.bool_]) -> None:
-    """After a control step of ``slots``: body states, observations, reward terms and episode-end flags.
+def task_step(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatArray, wheel_state: FloatArray,
+              scalars: FloatArray, count: IntArray, physics_dt: float, static_load: FloatArray,
+              weight: FloatArray, course_end: FloatArray, radius: FloatArray, history: FloatArray,
+              history_len: IntArray, x_prev: FloatArray, e_prev: FloatArray, task: FloatArray,
+              low: npt.NDArray[np.float32], high: npt.NDArray[np.float32], obs: npt.NDArray[np.float32],
+              terms: FloatArray, flags: npt.NDArray[np.bool_]) -> None:
+    """After a control step of ``slots`` (body states already read into ``state``):
+    observations, reward terms and episode-end flags.
 
     Reward terms (:mod:`~softsoil_env.task`): progress of the first axle times its
     weight; minus the slip weight times the slip measure (the mean or the largest over
@@ -228,9 +227,6 @@ def task_step(slots: IntArray, raw_in: FloatArray, native_row: IntArray, io_layo
     last ``stuck_time`` after ``stuck_min_time``, or mean wheel depth past
     ``stuck_depth`` radii); pitched past the limit.
     """
-    for j in range(slots.shape[0]):
-        e = slots[j]
-        _unpack_state(raw_in[e], native_row[e], io_layout[e], state[e])
     observe_slots(slots, state, extra, out, wheel_state, static_load, low, high, obs)
     window = history.shape[1] - 1
     for j in range(slots.shape[0]):

@@ -29,7 +29,9 @@ from .params import G, ModelParams, ParameterError, _check
 from .terrain import Course, TrackMemory
 from .vehicle import (
     C_IO_WORDS,
+    C_READ_DATA,
     C_READ_NUM,
+    C_WRITE_DATA,
     C_WRITE_NUM,
     IO_FORCE,
     IO_OUT_STRIDE,
@@ -242,6 +244,7 @@ class SimStorage:
         self.space_ptr = np.zeros(n, dtype=np.uint64)
         self.vehicles: list[Vehicle | None] = [None] * n
         self._c = c_functions()
+        self._kernel_args: dict[SimulationParams, tuple[Any, ...]] = {}
 
     def bind(self, slot: int, vehicle: Vehicle) -> None:
         """Make ``vehicle`` (built on this slot's I/O rows) the one slot ``slot`` steps."""
@@ -280,16 +283,19 @@ class SimStorage:
             v.read_state()
 
     def kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
-        """The arguments of :func:`substep_kernel` after ``slots``: ``substep_kernel(slots, *args)``."""
+        """The arguments of :func:`substep_kernel` after ``slots``: ``substep_kernel(slots, *args)``
+        (built once per set of parameters)."""
+        args = self._kernel_args.get(params)
+        if args is None:
+            args = self._kernel_args[params] = self._build_kernel_args(params)
+        return args
+
+    def _build_kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
         m = params.model
         return (self.raw_in, self.native_row, self.io_layout, self.state, self.suspension, self.wheel_track,
                     self.drive_torque, self.wheel_state, self.compaction, self.cell_segment, self.terrain_table,
                     self.tire_table, self.scalars, params.physics_dt, m.relaxation_length, m.slip_speed_floor,
                     m.resistance_fade_speed, self.out, self.extra, self.force, self.raw_out)
-
-    def substep(self, slots: npt.NDArray[np.int64], params: SimulationParams) -> None:
-        """Run the kernel for ``slots`` (the caller fetches before and pushes after)."""
-        substep_kernel(slots, *self.kernel_args(params))
 
 
 @nb.njit(cache=True, nogil=True)
@@ -336,8 +342,8 @@ def advance_kernel(slots: npt.NDArray[np.int64], n_substeps: int, each: Any, ste
         e = slots[j]
         space = space_ptr[e]
         block = c_io_base + np.uint64(8 * words * e)
-        read_data = block + np.uint64(8 * 6)
-        write_data = block + np.uint64(8 * 9)
+        read_data = block + np.uint64(8 * C_READ_DATA)
+        write_data = block + np.uint64(8 * C_WRITE_DATA)
         for _ in range(n_substeps):
             c_io32[e, C_READ_NUM] = 0
             each(space, get_iterator, read_data)

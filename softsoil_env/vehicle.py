@@ -309,8 +309,8 @@ class Vehicle:
         words[2 * _C_WRITE_ARRAY] = n_out  # num
         words[2 * _C_WRITE_ARRAY + 1] = n_out  # max
         block[_C_WRITE_ARRAY + 1] = self.raw_out.ctypes.data
-        for data, array, fields in ((_C_READ_DATA, _C_READ_ARRAY, self._flags_read),
-                                    (_C_WRITE_DATA, _C_WRITE_ARRAY, self._flags_write)):
+        for data, array, fields in ((C_READ_DATA, _C_READ_ARRAY, self._flags_read),
+                                    (C_WRITE_DATA, _C_WRITE_ARRAY, self._flags_write)):
             block[data] = base + 8 * _C_INT_ARRAY
             block[data + 1] = base + 8 * array
             block[data + 2] = int(fields.value)
@@ -338,12 +338,6 @@ class Vehicle:
             b.angle = float(row[4])
             b.angular_velocity = float(row[5])
         self.read_state()
-
-    def suspension_forces(self) -> npt.NDArray[np.float64]:
-        """Spring-damper force per wheel [N], positive in compression (as the kernel applies it)."""
-        f = np.empty(N_WHEELS)
-        _suspension(self.read_state(), self.suspension, f)
-        return f
 
     # ------------------------------------------------------------------ readings
 
@@ -382,7 +376,9 @@ def io_sizes() -> tuple[int, int]:
 
 #: Words (int64) of a vehicle's C I/O block (see :meth:`Vehicle.bind_c_io`).
 C_IO_WORDS = 12
-_C_READ_ARRAY, _C_WRITE_ARRAY, _C_INT_ARRAY, _C_READ_DATA, _C_WRITE_DATA = 0, 2, 4, 6, 9
+_C_READ_ARRAY, _C_WRITE_ARRAY, _C_INT_ARRAY = 0, 2, 4
+#: Word offsets of the read and the write ``pmBatchedData`` in a C I/O block.
+C_READ_DATA, C_WRITE_DATA = 6, 9
 #: int32 index of the read and the write float arrays' ``num`` in a C I/O block.
 C_READ_NUM, C_WRITE_NUM = 2 * _C_READ_ARRAY, 2 * _C_WRITE_ARRAY
 
@@ -465,13 +461,6 @@ def spring_geometry(hull: npt.NDArray[np.float64], wheel: npt.NDArray[np.float64
     vay = hull[3] + hull[5] * rx
     rate = (wheel[2] - vax) * nx + (wheel[3] - vay) * ny
     return rx, ry, nx, ny, length, rate
-
-
-@nb.njit(cache=True)
-def _suspension(state: npt.NDArray[np.float64], susp: npt.NDArray[np.float64], out: npt.NDArray[np.float64]) -> None:
-    for w in range(susp.shape[0]):
-        _, _, _, _, length, rate = spring_geometry(state[0], state[w + 1], susp[w])
-        out[w] = susp[w, S_K] * (susp[w, S_REST] - length) - susp[w, S_C] * rate
 
 
 @nb.njit(cache=True)
