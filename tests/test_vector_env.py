@@ -220,3 +220,25 @@ def test_compiled_observation_and_reward_agree_with_task_module(penalty: str) ->
         assert reward == pytest.approx(sum(ref.values()), rel=1e-12, abs=1e-15)
         penalised += ref["reward_slip"] < 0.0
     assert penalised > 0, "the slip penalty never applied"
+
+
+def test_bad_reset_masks_and_storage_mismatches_raise() -> None:
+    """reset_mask must be a bool array over the sub-envs, and the first reset must reset
+    them all; a course that does not fit a storage slot, or a slot out of range, is
+    refused with its sizes named."""
+    from softsoil_env import config
+    from softsoil_env.simulation import SimStorage, Simulation
+    from softsoil_env.terrain import Course
+
+    venv = SoftSoilVectorEnv(num_envs=2)
+    with pytest.raises(gym.error.ResetNeeded, match="first reset"):
+        venv.reset(options={"reset_mask": np.array([True, False])})
+    venv.reset(seed=0)
+    with pytest.raises(ParameterError, match="reset_mask of shape"):
+        venv.reset(options={"reset_mask": np.array([1, 0])})
+    course = Course.uniform(config.load_terrain("dry_sand"), 100.0)
+    vehicle = config.load_vehicle()
+    with pytest.raises(ParameterError, match="cells"):
+        Simulation(vehicle, course, storage=SimStorage(1, course.n_cells + 1, 1))
+    with pytest.raises(ParameterError, match="slot = 3"):
+        Simulation(vehicle, course, storage=SimStorage(2, course.n_cells, 1), slot=3)
