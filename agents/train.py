@@ -32,7 +32,10 @@ The YAML (``configs/agents/*.yaml``) has two top-level keys:
   directory: training starts from its network weights and normalisation statistics;
   the algorithm, network and observation layout must match), ``init_log_std`` (with
   ``init_from``: restart the actions' log standard deviation there, so that a policy
-  whose actions sit at the limits explores back below them).
+  whose actions sit at the limits explores back below them), ``bounded_mean`` (PPO
+  with ``policy: MlpPolicy``: use :class:`agents.nets.TanhMeanPolicy`, whose action
+  mean is ``tanh``-bounded inside the action limits, so that a torque at its limit
+  still gets a gradient back below it; rl-zoo3 trains the plain ``MlpPolicy``).
 
 Seeds: the training envs are seeded ``seed, seed + 1, ... seed + n_envs - 1`` at their
 first reset (later episodes draw from those generators), the evaluation env during
@@ -97,6 +100,7 @@ SOFTSOIL_DEFAULTS: dict[str, Any] = {
     "torch_threads": 1,       # one thread per process: faster for small MLPs, and leaves cores to the envs
     "init_from": None,        # a policy directory (model.zip + vecnormalize.pkl) to start from, or None
     "init_log_std": None,     # with init_from: reset the policy's log standard deviation to this (more exploration)
+    "bounded_mean": False,    # PPO: tanh on the action mean (agents.nets.TanhMeanPolicy), so it cannot sit past a limit
 }
 """Settings under ``softsoil:`` and their defaults. ``eval_freq``/``checkpoint_freq`` are env steps over all
 envs (0 switches them off)."""
@@ -143,6 +147,8 @@ class TrainConfig:
     """Policy directory to start from (its weights and normalisation statistics)."""
     init_log_std: float | None = None
     """With ``init_from``: the log standard deviation of the actions to restart exploration from."""
+    bounded_mean: bool = False
+    """PPO: train :class:`agents.nets.TanhMeanPolicy` instead of ``MlpPolicy``."""
 
 
 @dataclass(frozen=True)
@@ -286,7 +292,17 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
                        torch_threads=_positive_int(SOFTSOIL_KEY, "torch_threads", s["torch_threads"]),
                        source=source, normalize=normalize, normalize_kwargs=norm_kwargs,
                        init_from=_init_dir(where, s["init_from"]),
-                       init_log_std=_init_log_std(where, s["init_log_std"], s["init_from"]))
+                       init_log_std=_init_log_std(where, s["init_log_std"], s["init_from"]),
+                       bounded_mean=_bounded_mean(where, s["bounded_mean"], algo, hp.get("policy", "MlpPolicy")))
+
+
+def _bounded_mean(where: str, value: Any, algo: str, policy: Any) -> bool:
+    if not isinstance(value, bool):
+        raise AgentError(f"{where}: {SOFTSOIL_KEY}.bounded_mean = {value!r}: expected true or false")
+    if value and (algo != "ppo" or policy != "MlpPolicy"):
+        raise AgentError(f"{where}: {SOFTSOIL_KEY}.bounded_mean = true needs algo ppo with policy 'MlpPolicy' "
+                         f"(got algo {algo!r}, policy {policy!r}; SAC's actions are tanh-squashed already)")
+    return value
 
 
 def _init_log_std(where: str, value: Any, init_from: Any) -> float | None:
@@ -526,7 +542,11 @@ def _seed_warning(cfg: TrainConfig) -> str | None:
 def build_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None = None, verbose: int = 0) -> Any:
     """The SB3 algorithm of ``cfg`` on ``venv``."""
     cls = _algo_class(cfg.algo)
-    policy = cfg.hyperparams.get("policy", "MlpPolicy")
+    policy: Any = cfg.hyperparams.get("policy", "MlpPolicy")
+    if cfg.bounded_mean:
+        from agents.nets import TanhMeanPolicy
+
+        policy = TanhMeanPolicy
     try:
         return cls(policy, venv, seed=cfg.seed, device=cfg.device, tensorboard_log=tensorboard_log,
                    verbose=verbose, **algo_kwargs(cfg))
@@ -560,6 +580,8 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.nets import adapt_state_dict
 
     log = log or sys.stderr
     out = Path(out)
@@ -605,7 +627,7 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
     if cfg.init_from is not None:
         start = _algo_class(cfg.algo).load(str(cfg.init_from / MODEL_FILE), device=cfg.device)
         try:
-            model.policy.load_state_dict(start.policy.state_dict())
+            model.policy.load_state_dict(adapt_state_dict(start.policy.state_dict(), model.policy))
         except RuntimeError as err:
             raise AgentError(f"init_from {str(cfg.init_from)!r}: its network does not fit this config "
                              f"({err})") from None
@@ -617,6 +639,7 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
             with torch.no_grad():
                 log_std.fill_(cfg.init_log_std)
             meta["init_log_std"] = cfg.init_log_std
+    meta["bounded_mean"] = cfg.bounded_mean
     model.set_logger(configure(str(out), ["csv"] + (["tensorboard"] if tb_dir else [])))
 
     TqdmProgress, SavePolicyDir = _callbacks()

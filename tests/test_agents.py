@@ -330,6 +330,56 @@ def test_init_from_starts_from_the_given_policy(tmp_path: Path) -> None:
         tr.config_from_dict(data)
 
 
+def test_bounded_mean_policy_keeps_the_mean_inside_the_limits_and_warm_starts(tmp_path: Path) -> None:
+    """bounded_mean: the Gaussian mean is tanh of the plain policy's mean layer, so no
+    observation puts it past +-1 (a plain policy's can: its mean layer is linear);
+    a warm start from a plain policy keeps every weight, the mean becoming tanh of
+    the old one; it trains, saves and loads for agents.evaluate."""
+    import torch
+
+    from agents.nets import TanhMeanPolicy, adapt_state_dict
+
+    _quiet(tr.train, _tiny_config(eval_freq=0, checkpoint_freq=0), tmp_path / "plain", progress_bar=False)
+    cfg = _tiny_config(eval_freq=0, checkpoint_freq=0, bounded_mean=True, init_from=str(tmp_path / "plain"))
+    data_lr0 = dict(cfg.hyperparams, learning_rate=0.0, n_timesteps=64, n_epochs=1)
+    cfg0 = tr.config_from_dict({SAND: data_lr0, "softsoil": {"algo": "ppo", "seed": 3, "eval_freq": 0,
+                                                            "checkpoint_freq": 0, "bounded_mean": True,
+                                                            "init_from": str(tmp_path / "plain"),
+                                                            "env_kwargs": {"time_limit": 1.0}}})
+    _quiet(tr.train, cfg0, tmp_path / "bounded", progress_bar=False)
+    ppo = tr._algo_class("ppo")
+    plain = ppo.load(tmp_path / "plain" / "model.zip", device="cpu").policy
+    bounded = ppo.load(tmp_path / "bounded" / "model.zip", device="cpu").policy
+    assert isinstance(bounded, TanhMeanPolicy) and not isinstance(plain, TanhMeanPolicy)
+    assert json.loads((tmp_path / "bounded" / "meta.json").read_text())["bounded_mean"] is True
+    # Same weights under the renamed keys, both ways.
+    ps, bs = plain.state_dict(), bounded.state_dict()
+    assert set(adapt_state_dict(ps, bounded)) == set(bs) and set(adapt_state_dict(bs, plain)) == set(ps)
+    assert all(torch.equal(v, bs[k]) for k, v in adapt_state_dict(ps, bounded).items())
+    # A mean layer scaled up 1000x (as a policy pushing torques to the limit grows it): the plain
+    # mean leaves [-1, 1], the bounded one cannot.
+    with torch.no_grad():
+        plain.action_net.weight.mul_(1e3)
+    bounded.load_state_dict(adapt_state_dict(plain.state_dict(), bounded))
+    obs = torch.as_tensor(np.random.default_rng(0).normal(0.0, 3.0, (256, *plain.observation_space.shape)),
+                          dtype=torch.float32)
+    with torch.no_grad():
+        mp = plain.get_distribution(obs).distribution.mean
+        mb = bounded.get_distribution(obs).distribution.mean
+    assert float(mp.abs().max()) > 1.0
+    assert float(mb.abs().max()) <= 1.0 and torch.allclose(mb, torch.tanh(mp), atol=1e-6)
+    # A bounded policy trains with a learning rate too, and evaluates.
+    _quiet(tr.train, cfg, tmp_path / "trained", progress_bar=False)
+    rc, _, err = _quiet(ev.main, ["--policy", str(tmp_path / "trained"), "--episodes", "1", "--env-kwargs",
+                                    "time_limit=1", "--out", str(tmp_path / "eval"), "--no-plots"])
+    assert rc == 0, err
+    for bad, message in (({"bounded_mean": "yes"}, "bounded_mean = 'yes'"),
+                         ({"bounded_mean": True, "algo": "sac"}, "needs algo ppo")):
+        with pytest.raises(AgentError) as info:
+            tr.config_from_dict({SAND: {"n_timesteps": 100}, "softsoil": bad})
+        assert message in str(info.value)
+
+
 def test_sac_trains_saves_and_evaluates(tmp_path: Path) -> None:
     """The SAC path: a few hundred steps with VecNormalize, saved, loaded by agents.evaluate."""
     data = {

@@ -1,0 +1,56 @@
+"""Policy networks for :mod:`agents.train`: a PPO policy whose action mean is bounded.
+
+Why: SB3's ``MlpPolicy`` has an unbounded Gaussian mean, and the env clips actions to
+``[-1, 1]``. On soft soil the distance reward pushes the drive torque of some wheels to
+the limit; their mean then runs past +1, every sample is clipped to +1, all samples
+give the same outcome, and the slip penalty has no gradient left to pull the mean
+back below the limit (measured: the shipped ``ppo_dry_sand`` had means of 1.7 on the
+wheel that slipped at launch, with a standard deviation of 0.16).
+:class:`TanhMeanPolicy` passes the mean through ``tanh``, so it stays inside
+``(-1, 1)``: at least about half the samples fall below the limit, and their
+outcome tells the policy whether less torque would have paid. The Gaussian, its
+log-probability and PPO's update are SB3's own; only the mean's range changes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import torch
+from stable_baselines3.common.policies import ActorCriticPolicy
+from torch import nn
+
+ACTION_NET_KEYS = ("action_net.weight", "action_net.bias")
+"""The mean layer's parameters in a plain ``MlpPolicy`` state dict."""
+
+
+class TanhMeanPolicy(ActorCriticPolicy):
+    """``MlpPolicy`` with ``tanh`` on the Gaussian mean (see the module docstring).
+
+    The state dict names the mean layer ``action_net.0.*`` (``action_net.*`` in a
+    plain ``MlpPolicy``); :func:`adapt_state_dict` converts one into the other.
+    """
+
+    def _build(self, lr_schedule: Any) -> None:
+        super()._build(lr_schedule)
+        # The same Linear (already initialised, already in the optimizer) followed by tanh.
+        self.action_net = nn.Sequential(self.action_net, nn.Tanh())
+
+
+def adapt_state_dict(state: Mapping[str, torch.Tensor], target: nn.Module) -> dict[str, torch.Tensor]:
+    """A policy state dict renamed for ``target``: a plain ``MlpPolicy``'s mean layer into a
+    :class:`TanhMeanPolicy` (``action_net.*`` -> ``action_net.0.*``), and back.
+
+    Warm-starting a bounded-mean policy from a plain one keeps every weight; the
+    mean becomes ``tanh`` of the old one (which was clipped to ``[-1, 1]`` anyway).
+    """
+    out = dict(state)
+    bounded = isinstance(target, TanhMeanPolicy)
+    for key in ACTION_NET_KEYS:
+        bounded_key = key.replace("action_net.", "action_net.0.")
+        if bounded and key in out:
+            out[bounded_key] = out.pop(key)
+        elif not bounded and bounded_key in out:
+            out[key] = out.pop(bounded_key)
+    return out
