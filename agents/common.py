@@ -16,6 +16,8 @@ import yaml
 import softsoil_env  # noqa: F401  (registers the ids)
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v0"
+CLEANRL_ALGO = "cleanrl_ppo"
+"""``meta.json``'s ``algo`` for a policy written by :mod:`agents.ppo_cleanrl`."""
 DEFAULT_CONTROL_HZ = 20.0
 """The env's default control rate [Hz] (``SoftSoilEnv(control_hz=...)``)."""
 

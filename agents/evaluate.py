@@ -63,7 +63,7 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from agents.baselines import BASELINES, Action, Policy, make_baseline
-from agents.common import DEFAULT_ENV_ID, AgentError, make_env, parse_key_values
+from agents.common import CLEANRL_ALGO, DEFAULT_ENV_ID, AgentError, make_env, parse_key_values
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -136,13 +136,14 @@ def read_meta(folder: Path) -> dict[str, Any]:
             meta = json.load(fh)
     except (OSError, json.JSONDecodeError) as err:
         raise AgentError(f"policy {str(folder)!r}: cannot read {META_FILE} ({err})") from None
-    if not isinstance(meta, dict) or str(meta.get("algo", "")).lower() not in ("ppo", "sac"):
+    if not isinstance(meta, dict) or str(meta.get("algo", "")).lower() not in ("ppo", "sac", CLEANRL_ALGO):
         algo = meta.get("algo") if isinstance(meta, dict) else None
-        raise AgentError(f"policy {str(folder)!r}: {META_FILE} has algo {algo!r}: expected 'ppo' or 'sac'")
+        raise AgentError(f"policy {str(folder)!r}: {META_FILE} has algo {algo!r}: expected 'ppo', 'sac' or "
+                         f"{CLEANRL_ALGO!r}")
     return meta
 
 
-def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = None) -> TrainedPolicy:
+def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = None) -> Policy:
     """Load a trained-model directory for ``env`` (whose observation space the model must match).
 
     Raises:
@@ -153,6 +154,8 @@ def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = 
 
     d = Path(folder)
     meta = read_meta(d)
+    if str(meta["algo"]).lower() == CLEANRL_ALGO:
+        return _load_cleanrl(d, env, name or str(folder))
     normalized = bool(meta.get("normalize", True))
     needed = [MODEL_FILE] + ([VECNORM_FILE] if normalized else [])
     missing = [f for f in needed if not (d / f).is_file()]
@@ -180,6 +183,16 @@ def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = 
         normalizer.training = False
         normalizer.norm_reward = False
     return TrainedPolicy(d, name or str(folder), model, normalizer)
+
+
+def _load_cleanrl(folder: Path, env: gym.Env[Any, Any], name: str) -> Policy:
+    from agents.ppo_cleanrl import CleanRLPolicy
+
+    policy = CleanRLPolicy(folder, name)
+    if (policy.n_obs,) != env.observation_space.shape or (policy.n_act,) != env.action_space.shape:
+        raise AgentError(f"policy {str(folder)!r}: trained for {policy.n_obs} observations and {policy.n_act} "
+                         f"actions; the env has {env.observation_space.shape} and {env.action_space.shape}")
+    return policy
 
 
 class _ShapeOnly(gym.Env[Any, Any]):

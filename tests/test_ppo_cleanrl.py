@@ -1,0 +1,98 @@
+"""The single-file PPO (agents.ppo_cleanrl): its GAE, a short training run, determinism, loading."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from agents import evaluate as ev
+from agents import ppo_cleanrl as pc
+from agents.common import AgentError
+
+
+def _gae_by_hand(r: list[float], v: list[float], nv: list[float], term: list[int], done: list[int],
+                 g: float, lam: float) -> list[float]:
+    """One env, written out from the definition: A_t = sum_k (g lam)^k delta_{t+k} within the episode."""
+    deltas = [r[t] + g * nv[t] * (1 - term[t]) - v[t] for t in range(len(r))]
+    out = []
+    for t in range(len(r)):
+        a, w = 0.0, 1.0
+        for k in range(t, len(r)):
+            a += w * deltas[k]
+            if done[k]:
+                break
+            w *= g * lam
+        out.append(a)
+    return out
+
+
+def test_gae_bootstraps_truncations_not_terminations_and_stops_at_episode_ends() -> None:
+    rng = np.random.default_rng(0)
+    T = 9
+    r, v, nv = (rng.normal(size=T).tolist() for _ in range(3))
+    term = [0, 0, 1, 0, 0, 0, 0, 0, 0]  # terminated at 2
+    done = [0, 0, 1, 0, 0, 1, 0, 0, 0]  # truncated at 5
+    got = pc.advantages(*(torch.tensor(x, dtype=torch.float64)[:, None] for x in (r, v, nv, term, done)),
+                        gamma=0.9, gae_lambda=0.8)[:, 0]
+    want = _gae_by_hand(r, v, nv, term, done, 0.9, 0.8)
+    assert np.allclose(got.numpy(), want, atol=1e-12)
+    # The truncated step keeps its bootstrap, the terminated one loses it.
+    assert got[5].item() == pytest.approx(r[5] + 0.9 * nv[5] - v[5])
+    assert got[2].item() == pytest.approx(r[2] - v[2])
+
+
+def _tiny(seed: int = 5, **kw: object) -> pc.Args:
+    args = pc.Args(seed=seed, total_timesteps=256, num_envs=2, num_steps=64, num_minibatches=2, update_epochs=2,
+                   hidden=16, env_kwargs={"time_limit": 1.0})
+    for k, value in kw.items():
+        setattr(args, k, value)
+    return args
+
+
+def test_trains_saves_reproducibly_and_evaluates(tmp_path: Path) -> None:
+    """Two iterations with 1 s episodes (several autoresets inside the rollout): the files,
+    the steps counted, the same agent.pt bit for bit from the same seed, another from
+    another seed; agents.evaluate loads it beside a baseline."""
+    def run(out: str, seed: int) -> dict[str, torch.Tensor]:
+        with contextlib.redirect_stderr(io.StringIO()):
+            meta = pc.train(_tiny(seed, bounded_mean=True), tmp_path / out)
+        assert meta["timesteps"] == 256 and meta["algo"] == "cleanrl_ppo"
+        return torch.load(tmp_path / out / pc.AGENT_FILE, weights_only=True)["state_dict"]
+
+    a, b, c = run("a", 5), run("b", 5), run("c", 6)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+    progress = (tmp_path / "a" / pc.PROGRESS_FILE).read_text().splitlines()
+    assert len(progress) == 3 and progress[0].startswith("iteration,timesteps,episodes")
+    assert int(progress[1].split(",")[2]) >= 2  # episodes finished within the first rollout
+    assert json.loads((tmp_path / "a" / pc.META_FILE).read_text())["args"]["bounded_mean"] is True
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        rc = ev.main(["--policy", "stepped", str(tmp_path / "a"), "--episodes", "1", "--env-kwargs", "time_limit=1",
+                      "--out", str(tmp_path / "eval"), "--no-plots"])
+    assert rc == 0
+    assert str(tmp_path / "a") in (tmp_path / "eval" / "summary.md").read_text()
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--num-envs", "0"], "--num-envs 0"),
+    (["--num-minibatches", "7"], "--num-minibatches 7"),
+    (["--gamma", "1.5"], "--gamma 1.5"),
+    (["--env-id", "SoftSoil/Nope-v0"], "SoftSoil/Nope-v0"),
+])
+def test_bad_arguments_are_one_line(tmp_path: Path, argv: list[str], message: str) -> None:
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = pc.main([*argv, "--total-timesteps", "64", "--out", str(tmp_path)])
+    assert rc == 2 and message in err.getvalue() and err.getvalue().startswith("ppo_cleanrl: error:")
+
+
+def test_bad_agent_file_is_named(tmp_path: Path) -> None:
+    (tmp_path / pc.AGENT_FILE).write_bytes(b"not a torch file")
+    with pytest.raises(AgentError, match=r"cannot load agent\.pt"):
+        pc.CleanRLPolicy(tmp_path)
