@@ -44,8 +44,15 @@ def adapt_state_dict(state: Mapping[str, torch.Tensor], target: nn.Module) -> di
 
     Warm-starting a bounded-mean policy from a plain one keeps every weight; the
     mean becomes ``tanh`` of the old one (which was clipped to ``[-1, 1]`` anyway).
+    Between a plain Gaussian and gSDE (``use_sde``), whose ``log_std`` shapes differ,
+    the target keeps its own ``log_std`` (its ``log_std_init``).
     """
     out = dict(state)
+    own = target.state_dict()
+    if "log_std" in out and "log_std" in own and out["log_std"].shape != own["log_std"].shape:
+        # A plain Gaussian's log_std (one per action) and gSDE's (per latent feature and action)
+        # do not convert: a warm start across the two keeps the target's initial exploration.
+        out["log_std"] = own["log_std"]
     bounded = isinstance(target, TanhMeanPolicy)
     for key in ACTION_NET_KEYS:
         bounded_key = key.replace("action_net.", "action_net.0.")

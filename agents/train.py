@@ -35,7 +35,11 @@ The YAML (``configs/agents/*.yaml``) has two top-level keys:
   whose actions sit at the limits explores back below them), ``bounded_mean`` (PPO
   with ``policy: MlpPolicy``: use :class:`agents.nets.TanhMeanPolicy`, whose action
   mean is ``tanh``-bounded inside the action limits, so that a torque at its limit
-  still gets a gradient back below it; rl-zoo3 trains the plain ``MlpPolicy``).
+  still gets a gradient back below it; rl-zoo3 trains the plain ``MlpPolicy``),
+  ``pretrain`` (PPO, not with ``init_from``: a mapping ``{teacher: slip_control,
+  steps: 100000, epochs: 30, batch_size: 256, learning_rate: 1e-3}``: before PPO,
+  fit the policy to a baseline's actions, see :mod:`agents.pretrain`; the cloned
+  policy is saved in ``DIR/pretrained/``).
 
 Seeds: the training envs are seeded ``seed, seed + 1, ... seed + n_envs - 1`` at their
 first reset (later episodes draw from those generators), the evaluation env during
@@ -80,6 +84,7 @@ import numpy as np
 import yaml
 
 from agents.common import AgentError, gym_make_kwargs, make_env
+from agents.pretrain import PretrainConfig, behaviour_clone, pretrain_config
 
 PROG = "train"
 ALGOS = ("ppo", "sac")
@@ -101,6 +106,7 @@ SOFTSOIL_DEFAULTS: dict[str, Any] = {
     "init_from": None,        # a policy directory (model.zip + vecnormalize.pkl) to start from, or None
     "init_log_std": None,     # with init_from: reset the policy's log standard deviation to this (more exploration)
     "bounded_mean": False,    # PPO: tanh on the action mean (agents.nets.TanhMeanPolicy), so it cannot sit past a limit
+    "pretrain": None,         # PPO: behaviour-clone a baseline first (agents.pretrain), e.g. {teacher: slip_control}
 }
 """Settings under ``softsoil:`` and their defaults. ``eval_freq``/``checkpoint_freq`` are env steps over all
 envs (0 switches them off)."""
@@ -149,6 +155,8 @@ class TrainConfig:
     """With ``init_from``: the log standard deviation of the actions to restart exploration from."""
     bounded_mean: bool = False
     """PPO: train :class:`agents.nets.TanhMeanPolicy` instead of ``MlpPolicy``."""
+    pretrain: PretrainConfig | None = None
+    """PPO: behaviour cloning of a baseline before training (:mod:`agents.pretrain`)."""
 
 
 @dataclass(frozen=True)
@@ -293,7 +301,16 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
                        source=source, normalize=normalize, normalize_kwargs=norm_kwargs,
                        init_from=_init_dir(where, s["init_from"]),
                        init_log_std=_init_log_std(where, s["init_log_std"], s["init_from"]),
-                       bounded_mean=_bounded_mean(where, s["bounded_mean"], algo, hp.get("policy", "MlpPolicy")))
+                       bounded_mean=_bounded_mean(where, s["bounded_mean"], algo, hp.get("policy", "MlpPolicy")),
+                       pretrain=_pretrain(where, s["pretrain"], algo, s["init_from"]))
+
+
+def _pretrain(where: str, value: Any, algo: str, init_from: Any) -> PretrainConfig | None:
+    cfg = pretrain_config(where, value)
+    if cfg is not None and (algo != "ppo" or init_from is not None):
+        raise AgentError(f"{where}: {SOFTSOIL_KEY}.pretrain needs algo ppo and no init_from (got algo {algo!r}, "
+                         f"init_from {init_from!r})")
+    return cfg
 
 
 def _bounded_mean(where: str, value: Any, algo: str, policy: Any) -> bool:
@@ -640,6 +657,13 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
                 log_std.fill_(cfg.init_log_std)
             meta["init_log_std"] = cfg.init_log_std
     meta["bounded_mean"] = cfg.bounded_mean
+    if cfg.pretrain is not None:
+        print(f"{PROG}: pretraining: cloning {cfg.pretrain.teacher!r} over {cfg.pretrain.steps} steps", file=log)
+        meta["pretrain"] = behaviour_clone(model, venv, cfg.pretrain, cfg.env_id, cfg.env_kwargs, cfg.seed,
+                                           float(cfg.hyperparams.get("gamma", 0.99)))
+        save_policy_dir(model, out / "pretrained", {**meta, "timesteps": 0, "interrupted": False})
+        print(f"{PROG}: pretrained: action MSE {meta['pretrain']['action_mse']:.4f}, value MSE "
+              f"{meta['pretrain']['value_mse']:.4f} -> {out / 'pretrained'}", file=log)
     model.set_logger(configure(str(out), ["csv"] + (["tensorboard"] if tb_dir else [])))
 
     TqdmProgress, SavePolicyDir = _callbacks()

@@ -24,6 +24,7 @@ from agents.baselines import (
 )
 from agents.common import AgentError, gym_make_kwargs, make_env, parse_key_values
 from softsoil_env import config
+from softsoil_env.task import OBS_SIZE
 
 SAND = "SoftSoil/LAV8x8-DrySand-v0"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -378,6 +379,59 @@ def test_bounded_mean_policy_keeps_the_mean_inside_the_limits_and_warm_starts(tm
         with pytest.raises(AgentError) as info:
             tr.config_from_dict({SAND: {"n_timesteps": 100}, "softsoil": bad})
         assert message in str(info.value)
+
+
+def test_pretraining_clones_the_teacher_and_its_returns(tmp_path: Path) -> None:
+    """softsoil.pretrain: the teacher's returns-to-go are the discounted sums of its rewards
+    (episode by episode, seeded below the evaluation seeds); behaviour cloning brings the
+    policy's mean action close to the teacher's on the states it visited (far closer than
+    before the fit) and is reproducible; the cloned policy is saved as a policy directory."""
+    import torch
+
+    from agents import pretrain as pt
+
+    cfg = pt.pretrain_config("test", {"teacher": "slip_control", "steps": 200, "epochs": 40, "batch_size": 64})
+    assert cfg is not None
+    obs, act, ret, episodes = pt.collect(cfg, SAND, {"time_limit": 1.0}, seed=7, gamma=0.9)
+    assert obs.shape == (200, OBS_SIZE) and act.shape == (200, 8) and episodes == 10  # 20 steps per 1-s episode
+    env = make_env(SAND, {"time_limit": 1.0})
+    o, info = env.reset(seed=7 + pt.PRETRAIN_SEED_OFFSET)
+    teacher = make_baseline("slip_control", env)
+    teacher.reset(7 + pt.PRETRAIN_SEED_OFFSET)
+    rewards, actions = [], []
+    for _ in range(20):
+        a = teacher.act(o, info)
+        actions.append(a)
+        o, r, *_, info = env.step(a)
+        rewards.append(r)
+    assert np.array_equal(act[:20], np.array(actions, dtype=np.float32))  # the teacher's own actions
+    want = [sum(0.9 ** k * rewards[t + k] for k in range(20 - t)) for t in range(20)]
+    assert np.allclose(ret[:20], want, rtol=1e-9, atol=1e-12)
+
+    def cloned(out: str) -> tuple[dict[str, torch.Tensor], dict[str, object]]:
+        c = _tiny_config(eval_freq=0, checkpoint_freq=0, bounded_mean=True,
+                         pretrain={"steps": 200, "epochs": 100, "batch_size": 64, "learning_rate": 1e-2})
+        _quiet(tr.train, c, tmp_path / out, progress_bar=False)
+        model = tr._algo_class("ppo").load(tmp_path / out / "pretrained" / "model.zip", device="cpu")
+        return model.policy.state_dict(), json.loads((tmp_path / out / "meta.json").read_text())["pretrain"]
+
+    a, meta_a = cloned("a")
+    b, _ = cloned("b")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    # The fit: the mean action's error on the teacher's states, before (the initial policy,
+    # mean ~0) and after.
+    before = float(np.mean(np.clip(act, -0.98, 0.98) ** 2))
+    assert meta_a["steps"] == 200 and meta_a["action_mse"] < 0.1 * before, (meta_a, before)
+    policy = ev.load_trained(tmp_path / "a" / "pretrained", env)
+    o, info = env.reset(seed=0)
+    assert policy.act(o, info).shape == (8,)
+    for bad, message in (({"pretrain": {"teacher": "pid"}}, "teacher = 'pid'"),
+                         ({"pretrain": {"steps": 0}}, "pretrain.steps = 0"),
+                         ({"pretrain": {"speed": 1}}, "pretrain.speed"),
+                         ({"pretrain": {}, "algo": "sac"}, "needs algo ppo")):
+        with pytest.raises(AgentError) as err:
+            tr.config_from_dict({SAND: {"n_timesteps": 100}, "softsoil": bad})
+        assert message in str(err.value)
 
 
 def test_sac_trains_saves_and_evaluates(tmp_path: Path) -> None:
