@@ -427,11 +427,37 @@ def test_pretraining_clones_the_teacher_and_its_returns(tmp_path: Path) -> None:
     assert policy.act(o, info).shape == (8,)
     for bad, message in (({"pretrain": {"teacher": "pid"}}, "teacher = 'pid'"),
                          ({"pretrain": {"steps": 0}}, "pretrain.steps = 0"),
+                         ({"pretrain": {"dagger_iterations": -1}}, "pretrain.dagger_iterations = -1"),
                          ({"pretrain": {"speed": 1}}, "pretrain.speed"),
                          ({"pretrain": {}, "algo": "sac"}, "needs algo ppo")):
         with pytest.raises(AgentError) as err:
             tr.config_from_dict({SAND: {"n_timesteps": 100}, "softsoil": bad})
         assert message in str(err.value)
+
+
+def test_dagger_labels_the_learners_states_with_the_teachers_actions() -> None:
+    """In a DAgger round the learner drives and the teacher only labels: with a learner that
+    applies no torque the vehicle stays put, and the PI teacher's label, pulled by its
+    back-calculation towards the zero torque applied, settles at its fixed point
+    ``u_applied + ki e tracking_time`` = ``ki (target - slip) tracking_time``."""
+    from agents import pretrain as pt
+
+    cfg = pt.pretrain_config("test", {"teacher": "slip_control", "steps": 20, "dagger_iterations": 1,
+                                      "dagger_steps": 20})
+    assert cfg is not None and cfg.dagger_iterations == 1
+    env_kwargs = {"time_limit": 1.0}
+    _, driven, _, _ = pt.collect(cfg, SAND, env_kwargs, seed=7, gamma=0.9)
+    obs, labels, _, episodes = pt.collect(cfg, SAND, env_kwargs, seed=7, gamma=0.9,
+                                            learner=lambda o: np.zeros(8, dtype=np.float32), steps=20,
+                                            first_seed=7 + pt.PRETRAIN_SEED_OFFSET)
+    assert episodes == 1 and labels.shape == (20, 8)
+    speed = obs[:, OBS_SIZE - 3]  # hull speed [m/s]
+    assert np.all(np.abs(speed) < 0.05)  # nobody drove
+    p = SlipControlParams()
+    fixed_point = p.ki * (p.target_slip - obs[-1, :8]) * p.tracking_time
+    assert np.allclose(labels[-1], fixed_point, rtol=0.02), (labels[-1], fixed_point)
+    assert np.all(np.diff(labels.mean(axis=1)) <= 1e-6) and labels[0].mean() > 1.5 * labels[-1].mean()
+    assert not np.allclose(labels, driven)  # other states, other labels than when the teacher drove
 
 
 def test_sac_trains_saves_and_evaluates(tmp_path: Path) -> None:
