@@ -34,7 +34,9 @@ Per episode (``episodes.csv``, one row per policy and episode, SI units):
   the sum of the env's rewards; ``gvw_klb``, ``start_terrain``.
 
 ``summary.csv`` and ``summary.md`` give per policy the mean and sample standard
-deviation over episodes of each metric, and the immobilised and reached-goal rates.
+deviation over episodes of each metric, the number of episodes with any excess slip
+(so that a mean of "0.00 s" is not a rounded 0.0025), and the immobilised and
+reached-goal rates.
 Figures: ``distance.png`` (mean distance per policy, error bars one standard
 deviation) and ``trace.png`` (hull speed and mean ``|slip|`` against time in the first
 episode of each policy).
@@ -90,7 +92,7 @@ METRICS: tuple[tuple[str, str, float, str], ...] = (
 )
 """(column, table header, scale for the table, format)."""
 SUMMARY_COLUMNS = ("policy", "episodes", *(f"{m}_{s}" for m, *_ in METRICS for s in ("mean", "std")),
-                   "immobilised_rate", "reached_goal_rate", "end_reasons")
+                   "excess_slip_episodes", "immobilised_rate", "reached_goal_rate", "end_reasons")
 FIGURES = ("distance.png", "trace.png")
 
 FloatArray = npt.NDArray[np.float64]
@@ -360,6 +362,7 @@ def summarise(episodes: Sequence[Episode]) -> list[dict[str, Any]]:
             vals = vals[np.isfinite(vals)]
             row[f"{key}_mean"] = float(np.mean(vals)) if vals.size else math.nan
             row[f"{key}_std"] = float(np.std(vals, ddof=1)) if vals.size > 1 else (0.0 if vals.size else math.nan)
+        row["excess_slip_episodes"] = int(sum(e.excess_slip_time_s > 0.0 for e in eps))
         row["immobilised_rate"] = float(np.mean([e.immobilised for e in eps]))
         row["reached_goal_rate"] = float(np.mean([e.reached_goal for e in eps]))
         reasons: dict[str, int] = {}
@@ -380,13 +383,14 @@ def format_markdown(summary: Sequence[Mapping[str, Any]], env_id: str, episodes:
                     env_kwargs: Mapping[str, Any] | None = None) -> str:
     """The summary as a Markdown table (mean ± std over episodes) with a line saying what was run."""
     kw = f", env kwargs `{dict(env_kwargs)}`" if env_kwargs else ""
-    head = ["policy", *(h for _, h, _, _ in METRICS), "immobilised", "reached goal"]
+    head = ["policy", *(h for _, h, _, _ in METRICS), "episodes with excess slip", "immobilised", "reached goal"]
     lines = [f"`{env_id}`{kw}: {episodes} episode(s) per policy, seeds {seed}-{seed + episodes - 1}; "
              "mean ± sample std over episodes; excess slip: any wheel's |slip| above the env's threshold.", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in summary:
         cells = [f"`{r['policy']}`", *(_fmt(r[f"{k}_mean"], r[f"{k}_std"], sc, sp) for k, _, sc, sp in METRICS),
-                 f"{100 * r['immobilised_rate']:.0f} %", f"{100 * r['reached_goal_rate']:.0f} %"]
+                 f"{r['excess_slip_episodes']}/{r['episodes']}", f"{100 * r['immobilised_rate']:.0f} %",
+                 f"{100 * r['reached_goal_rate']:.0f} %"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

@@ -208,6 +208,11 @@ def test_evaluate_is_deterministic_and_tabulates_every_policy(tmp_path: Path) ->
     with open(tmp_path / "a" / "summary.csv", newline="") as fh:
         summary = list(csv.DictReader(fh))
     assert [r["policy"] for r in summary] == policies and list(summary[0]) == list(ev.SUMMARY_COLUMNS)
+    with open(tmp_path / "a" / "episodes.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in summary:  # the count of episodes with excess slip is the episodes' own
+        mine = [float(e["excess_slip_time_s"]) for e in rows if e["policy"] == r["policy"]]
+        assert int(r["excess_slip_episodes"]) == sum(t > 0 for t in mine)
 
 
 def test_episode_metrics_add_up() -> None:
