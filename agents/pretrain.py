@@ -31,6 +31,7 @@ What it does, before the first PPO update:
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -157,10 +158,11 @@ def behaviour_clone(model: Any, venv: Any, cfg: PretrainConfig, env_id: str, env
     Returns:
         What was done, for ``meta.json``: teacher, steps, episodes, rounds, the final
         action and value losses over all the data (mean squared errors; actions in the
-        env's ``[-1, 1]`` units).
+        env's ``[-1, 1]`` units), wall time [s].
     """
     import torch
 
+    t0 = time.perf_counter()
     policy = model.policy
     params = [p for name, p in policy.named_parameters() if name != "log_std"]
     opt = torch.optim.Adam(params, lr=cfg.learning_rate)
@@ -217,4 +219,5 @@ def behaviour_clone(model: Any, venv: Any, cfg: PretrainConfig, env_id: str, env
         pi_final = float(((policy.action_net(latent_pi) - y) ** 2).mean())
         vf_final = float(((policy.value_net(latent_vf).squeeze(-1) - v) ** 2).mean())
     return {"teacher": cfg.teacher, "steps": int(x.shape[0]), "episodes": episodes, "epochs": cfg.epochs,
-            "dagger_iterations": cfg.dagger_iterations, "action_mse": pi_final, "value_mse": vf_final}
+            "dagger_iterations": cfg.dagger_iterations, "action_mse": pi_final, "value_mse": vf_final,
+            "wall_s": round(time.perf_counter() - t0, 2)}
