@@ -521,6 +521,28 @@ def test_shipped_configs_load_in_the_rl_zoo_layout(name: str) -> None:
     make_env(cfg.env_id, cfg.env_kwargs).close()
 
 
+@pytest.mark.parametrize("name", ["ppo_dry_sand", "ppo_lean_clay", "ppo_mixed"])
+def test_shipped_policies_match_their_configs_and_drive(name: str) -> None:
+    """Each shipped policy: its config.yaml is the shipped config, its meta.json records
+    that config's env kwargs and seed, it loads as a bounded-mean PPO policy for its env,
+    and in the first 5 s it gets further than the paper's stepped torque (which holds
+    1 % of T_max for its first 4 s) without any wheel above the 20 % threshold."""
+    from agents.nets import TanhMeanPolicy
+
+    folder = Path(__file__).resolve().parents[1] / "agents" / "policies" / name
+    shipped = config.preset_dir("agents") / f"{name}.yaml"
+    assert (folder / "config.yaml").read_text() == shipped.read_text()
+    cfg = tr.load_config(shipped)
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["env_id"] == cfg.env_id and meta["env_kwargs"] == cfg.env_kwargs and meta["seed"] == cfg.seed
+    env = make_env(cfg.env_id, {"time_limit": 5.0})
+    policy = ev.load_trained(folder, env)
+    assert isinstance(policy, ev.TrainedPolicy) and isinstance(policy.model.policy, TanhMeanPolicy)
+    learned = ev.run_episode(env, policy, 10_000, name)
+    stepped = ev.run_episode(env, make_baseline("stepped", env), 10_000, "stepped")
+    assert learned.distance_m > stepped.distance_m + 10.0 and learned.excess_slip_time_s == 0.0
+
+
 @pytest.mark.parametrize(("change", "message"), [
     ({"softsoil": {"algo": "dqn"}}, "algo = 'dqn'"),
     ({"softsoil": {"speed": 1}}, "softsoil.speed"),
