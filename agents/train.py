@@ -84,7 +84,7 @@ import numpy as np
 import yaml
 
 from agents.common import AgentError, gym_make_kwargs, make_env
-from agents.pretrain import PretrainConfig, behaviour_clone, pretrain_config
+from agents.pretrain import DAGGER_SEED_STRIDE, PRETRAIN_SEED_OFFSET, PretrainConfig, behaviour_clone, pretrain_config
 
 PROG = "train"
 ALGOS = ("ppo", "sac")
@@ -549,6 +549,9 @@ def _versions() -> dict[str, str]:
 
 def _seed_warning(cfg: TrainConfig) -> str | None:
     used = [(cfg.seed, cfg.seed + cfg.n_envs - 1, "training envs"), (cfg.eval_seed, cfg.eval_seed, "evaluation env")]
+    if cfg.pretrain is not None:  # the cloning's episodes: at most DAGGER_SEED_STRIDE seeds per round
+        lo = cfg.seed + PRETRAIN_SEED_OFFSET
+        used.append((lo, lo + (cfg.pretrain.dagger_iterations + 1) * DAGGER_SEED_STRIDE - 1, "cloning episodes"))
     for lo, hi, what in used:
         if hi >= EVALUATION_SEED - 1000:
             return (f"the {what} use seeds {lo}..{hi}: agents.evaluate starts at {EVALUATION_SEED}; keep training "

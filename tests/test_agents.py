@@ -440,6 +440,14 @@ def test_pretraining_clones_the_teacher_and_its_returns(tmp_path: Path) -> None:
         assert message in str(err.value)
 
 
+def test_seed_warning_covers_the_cloning_episodes() -> None:
+    quiet = _tiny_config(pretrain={"steps": 200})
+    assert tr._seed_warning(quiet) is None
+    loud = _tiny_config(seed=6500, pretrain={"steps": 200, "dagger_iterations": 1})
+    warning = tr._seed_warning(loud)
+    assert warning is not None and "cloning episodes" in warning and "8500" in warning
+
+
 def test_dagger_labels_the_learners_states_with_the_teachers_actions() -> None:
     """In a DAgger round the learner drives and the teacher only labels: with a learner that
     applies no torque the vehicle stays put, and the PI teacher's label, pulled by its
