@@ -6,9 +6,11 @@ baselines, :mod:`agents.train` and :mod:`agents.evaluate` all see the same env.
 
 from __future__ import annotations
 
+import argparse
 import math
+import sys
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 import gymnasium as gym
 import yaml
@@ -24,6 +26,21 @@ DEFAULT_CONTROL_HZ = 20.0
 
 class AgentError(ValueError):
     """Bad input to an agent tool: reported as one line on stderr, exit code 2."""
+
+
+class CliParser(argparse.ArgumentParser):
+    """argparse whose errors raise :attr:`error_type` (one line, no usage dump) instead of exiting."""
+
+    error_type: type[Exception] = AgentError
+
+    def error(self, message: str) -> NoReturn:
+        raise self.error_type(message)
+
+
+def cli_error(prog: str, msg: str) -> int:
+    """Print ``PROG: error: MSG`` on stderr; return the bad-input exit code, 2."""
+    print(f"{prog}: error: {msg}", file=sys.stderr)
+    return 2
 
 
 def gym_make_kwargs(env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:

@@ -57,7 +57,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -65,7 +65,7 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from agents.baselines import BASELINES, Action, Policy, make_baseline
-from agents.common import CLEANRL_ALGO, DEFAULT_ENV_ID, AgentError, make_env, parse_key_values
+from agents.common import CLEANRL_ALGO, DEFAULT_ENV_ID, AgentError, CliParser, cli_error, make_env, parse_key_values
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -472,15 +472,8 @@ def write_outputs(episodes: Sequence[Episode], out: Path, env_id: str, n_episode
 # --------------------------------------------------------------------------- command line
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with its errors as :class:`AgentError` (one line, no usage dump)."""
-
-    def error(self, message: str) -> NoReturn:
-        raise AgentError(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=f"python -m agents.{PROG}",
+    p = CliParser(prog=f"python -m agents.{PROG}",
                 description="Run baselines and trained policies over the same seeded episodes of a LAV env; writes "
                             "episodes.csv, summary.csv, summary.md and plots.")
     p.add_argument("--policy", nargs="+", required=True, metavar="POLICY",
@@ -498,11 +491,6 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _error(msg: str) -> int:
-    print(f"{PROG}: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit code (0 ok, 2 bad input)."""
     t0 = time.perf_counter()
@@ -511,25 +499,25 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = parse_key_values(args.env_kwargs, "--env-kwargs")
         check_episodes(args.episodes)
     except AgentError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
         return int(ex.code) if isinstance(ex.code, int) else 0
     try:
         args.out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        return _error(f"--out {str(args.out)!r}: cannot create the folder ({err})")
+        return cli_error(PROG, f"--out {str(args.out)!r}: cannot create the folder ({err})")
     try:
         episodes = evaluate(args.policy, args.env, args.episodes, args.seed, env_kwargs)
         probe = make_env(args.env, env_kwargs)
         threshold = float(probe.unwrapped.reward_params.slip_threshold)  # type: ignore[attr-defined]
         probe.close()
     except AgentError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     try:
         paths, table = write_outputs(episodes, args.out, args.env, args.episodes, args.seed, env_kwargs, threshold,
                                      plots=not args.no_plots)
     except OSError as err:
-        return _error(f"--out {str(args.out)!r}: cannot write ({err})")
+        return cli_error(PROG, f"--out {str(args.out)!r}: cannot write ({err})")
     print(table)
     print("wrote:")
     for p in paths:

@@ -42,12 +42,13 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn, TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 from tqdm import tqdm
 
+from agents.common import CliParser, cli_error
 from softsoil_env import config
 from softsoil_env.params import ParameterError, TerrainParams
 from softsoil_env.profiles import PaperScenario, TorqueProfile, profile_from_spec
@@ -454,11 +455,10 @@ def write_figures(runs: Sequence[Run], plan: StudyPlan, out: Path) -> list[Path]
 # --------------------------------------------------------------------------- command line
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with its errors as :class:`StudyError` (one line, no usage dump)."""
+class _Parser(CliParser):
+    """:class:`~agents.common.CliParser` with its errors as :class:`StudyError`."""
 
-    def error(self, message: str) -> NoReturn:
-        raise StudyError(message)
+    error_type = StudyError
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -486,18 +486,13 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _error(msg: str) -> int:
-    print(f"{PROG}: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit code (0 ok, 2 bad input)."""
     t_start = time.perf_counter()
     try:
         args = _parser().parse_args(argv)
     except StudyError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
         return int(ex.code) if isinstance(ex.code, int) else 0
     try:
@@ -505,12 +500,12 @@ def main(argv: list[str] | None = None) -> int:
                           profile=args.profile, duration=args.duration, physics_dt=args.physics_dt,
                           course_length=args.course_length)
     except StudyError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     out: Path = args.out
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        return _error(f"--out {str(out)!r}: cannot create the folder ({err})")
+        return cli_error(PROG, f"--out {str(out)!r}: cannot create the folder ({err})")
     if tuple(plan.window) != tuple(plan.scenario.steady_window):
         print(f"{PROG}: note: the scenario's steady window {tuple(plan.scenario.steady_window)} s does not fit "
               f"in --duration {plan.duration:g} s: averaging over {plan.window[0]:g}-{plan.window[1]:g} s",
@@ -519,7 +514,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         runs = run_study(plan)
     except StudyError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
 
     written = [out / CSV_NAME, out / NPZ_NAME]
     try:
@@ -527,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
         write_npz(runs, written[1])
         written += write_figures(runs, plan, out)
     except OSError as err:
-        return _error(f"--out {str(out)!r}: cannot write ({err})")
+        return cli_error(PROG, f"--out {str(out)!r}: cannot write ({err})")
 
     print(f"{len(runs)} runs: profile '{plan.profile_spec}', {plan.duration:g} s each (settling "
           f"{plan.scenario.settle_time:g} s), physics step {plan.params.physics_dt:g} s, averages over "

@@ -37,14 +37,22 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import torch
 from torch import nn
 
-from agents.common import CLEANRL_ALGO, DEFAULT_ENV_ID, AgentError, gym_make_kwargs, parse_key_values
+from agents.common import (
+    CLEANRL_ALGO,
+    DEFAULT_ENV_ID,
+    AgentError,
+    CliParser,
+    cli_error,
+    gym_make_kwargs,
+    parse_key_values,
+)
 
 PROG = "ppo_cleanrl"
 AGENT_FILE, META_FILE, PROGRESS_FILE = "agent.pt", "meta.json", "progress.csv"
@@ -310,13 +318,8 @@ class CleanRLPolicy:
         return np.clip(mean.numpy(), -1.0, 1.0).astype(np.float32)
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        raise AgentError(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=f"python -m agents.{PROG}", description="Single-file PPO (CleanRL style) on a SoftSoil env.")
+    p = CliParser(prog=f"python -m agents.{PROG}", description="Single-file PPO (CleanRL style) on a SoftSoil env.")
     defaults = Args()
     for name, value in asdict(defaults).items():
         flag = "--" + name.replace("_", "-")
@@ -332,6 +335,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point; returns the exit code (0 done, 2 bad input)."""
     try:
         ns = vars(_parser().parse_args(argv))
         out = ns.pop("out")
@@ -341,8 +345,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.env_kwargs = parse_key_values(kw, "--env-kwargs")
         meta = train(args, out)
     except AgentError as err:
-        print(f"{PROG}: error: {err}", file=sys.stderr)
-        return 2
+        return cli_error(PROG, str(err))
+    except SystemExit as ex:  # --help
+        return int(ex.code) if isinstance(ex.code, int) else 0
     print(f"{PROG}: {meta['timesteps']:,} steps in {meta['wall_s']:.1f} s; wrote {out}/{AGENT_FILE}", file=sys.stderr)
     return 0
 

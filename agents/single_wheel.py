@@ -36,7 +36,6 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +43,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from agents.common import cli_error
 from softsoil_env import config, soil_tire
 from softsoil_env.params import ParameterError, TerrainParams, TireParams, replace_checked
 
@@ -324,11 +324,6 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _error(msg: str) -> int:
-    print(f"{PROG}: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def run_terrain(terrain: TerrainParams, tire: TireParams, load: float, inflation: float | None, slips: FloatArray,
                 passes: int, pass_slip: float, out_dir: Path) -> list[str]:
     """Sweep (and multi-pass runs) for one terrain into ``out_dir``; returns the summary lines.
@@ -363,13 +358,13 @@ def main(argv: list[str] | None = None) -> int:
 
     load_kn: float = args.load_kn
     if not (math.isfinite(load_kn) and load_kn > 0.0):
-        return _error(f"--load-kn = {load_kn!r}: expected a finite load > 0 kN")
+        return cli_error(PROG, f"--load-kn = {load_kn!r}: expected a finite load > 0 kN")
     if args.inflation_kpa is not None and not (math.isfinite(args.inflation_kpa) and args.inflation_kpa > 0.0):
-        return _error(f"--inflation-kpa = {args.inflation_kpa!r}: expected a finite pressure > 0 kPa")
+        return cli_error(PROG, f"--inflation-kpa = {args.inflation_kpa!r}: expected a finite pressure > 0 kPa")
     if args.passes < 1:
-        return _error(f"--passes = {args.passes!r}: expected an integer >= 1")
+        return cli_error(PROG, f"--passes = {args.passes!r}: expected an integer >= 1")
     if not (math.isfinite(args.pass_slip) and -1.0 <= args.pass_slip <= 1.0):
-        return _error(f"--pass-slip = {args.pass_slip!r}: expected a finite slip in [-1, 1]")
+        return cli_error(PROG, f"--pass-slip = {args.pass_slip!r}: expected a finite slip in [-1, 1]")
     load = load_kn * 1e3
     inflation = None if args.inflation_kpa is None else args.inflation_kpa * 1e3
     try:
@@ -378,12 +373,12 @@ def main(argv: list[str] | None = None) -> int:
         names = config.list_presets("terrains") if args.terrain == "all" else [args.terrain]
         terrains: list[TerrainParams] = [config.load_terrain(n) for n in names]
     except ParameterError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     if inflation is not None:
         try:  # the tire's own range check (upper limit)
             replace_checked(tire, inflation_pressure=inflation)
         except ParameterError as err:
-            return _error(f"--inflation-kpa = {args.inflation_kpa!r}: {err}")
+            return cli_error(PROG, f"--inflation-kpa = {args.inflation_kpa!r}: {err}")
 
     failed: list[str] = []
     for terrain in terrains:
@@ -391,11 +386,11 @@ def main(argv: list[str] | None = None) -> int:
         try:
             lines = run_terrain(terrain, tire, load, inflation, slips, args.passes, args.pass_slip, out_dir)
         except (RigError, ParameterError) as err:
-            _error(str(err))
+            cli_error(PROG, str(err))
             failed.append(terrain.name)
             continue
         except OSError as err:
-            _error(f"--out = {str(args.out)!r}: cannot write ({err})")
+            cli_error(PROG, f"--out = {str(args.out)!r}: cannot write ({err})")
             failed.append(terrain.name)
             continue
         print("\n".join(lines))

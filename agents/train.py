@@ -78,12 +78,12 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import numpy as np
 import yaml
 
-from agents.common import AgentError, gym_make_kwargs, make_env
+from agents.common import AgentError, CliParser, cli_error, gym_make_kwargs, make_env
 from agents.pretrain import DAGGER_SEED_STRIDE, PRETRAIN_SEED_OFFSET, PretrainConfig, behaviour_clone, pretrain_config
 
 PROG = "train"
@@ -715,15 +715,8 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
 # --------------------------------------------------------------------------- command line
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with its errors as :class:`AgentError` (one line, no usage dump)."""
-
-    def error(self, message: str) -> NoReturn:
-        raise AgentError(message)
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=f"python -m agents.{PROG}",
+    p = CliParser(prog=f"python -m agents.{PROG}",
                 description="Train PPO or SAC (stable-baselines3) on a LAV env from a YAML in the rl-zoo3 layout; "
                             "writes model.zip, vecnormalize.pkl, checkpoints, evaluations and logs.")
     p.add_argument("--config", required=True, metavar="PATH_OR_NAME",
@@ -740,17 +733,12 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _error(msg: str) -> int:
-    print(f"{PROG}: error: {msg}", file=sys.stderr)
-    return 2
-
-
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit code (0 done, 2 bad input, 130 interrupted and saved)."""
     try:
         args = _parser().parse_args(argv)
     except AgentError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
         return int(ex.code) if isinstance(ex.code, int) else 0
     try:
@@ -762,7 +750,7 @@ def main(argv: list[str] | None = None) -> int:
         result = train(cfg, args.out, tensorboard=args.tensorboard, progress_bar=not args.no_progress,
                        verbose=args.verbose, command=command)
     except AgentError as err:
-        return _error(str(err))
+        return cli_error(PROG, str(err))
     state = "interrupted" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps in {result.wall_s:.1f} s ({result.steps_per_s:.0f} steps/s)")
     print(f"wrote: {result.out / MODEL_FILE}, {result.out / VECNORM_FILE}, {result.out / META_FILE}")
