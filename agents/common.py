@@ -18,6 +18,8 @@ import yaml
 import softsoil_env  # noqa: F401  (registers the ids)
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v0"
+MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.pkl", "meta.json"
+"""A trained-policy directory's files: the SB3 model, its VecNormalize statistics, what made it."""
 CLEANRL_ALGO = "cleanrl_ppo"
 """``meta.json``'s ``algo`` for a policy written by :mod:`agents.ppo_cleanrl`."""
 DEFAULT_CONTROL_HZ = 20.0

@@ -65,7 +65,18 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from agents.baselines import BASELINES, Action, Policy, make_baseline
-from agents.common import CLEANRL_ALGO, DEFAULT_ENV_ID, AgentError, CliParser, cli_error, make_env, parse_key_values
+from agents.common import (
+    CLEANRL_ALGO,
+    DEFAULT_ENV_ID,
+    META_FILE,
+    MODEL_FILE,
+    VECNORM_FILE,
+    AgentError,
+    CliParser,
+    cli_error,
+    make_env,
+    parse_key_values,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -77,7 +88,6 @@ DEFAULT_EPISODES = 20
 MAX_EPISODES = 100_000
 MIN_DISTANCE_FOR_ENERGY = 0.1
 """Below this distance [m] energy per metre is not defined (left empty)."""
-MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.pkl", "meta.json"
 
 EPISODE_COLUMNS = ("policy", "episode", "seed", "end_reason", "duration_s", "distance_m", "mean_speed_mps",
                    "mean_abs_slip", "excess_slip_time_s", "energy_per_m_J", "immobilised", "reached_goal",

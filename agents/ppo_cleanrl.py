@@ -47,6 +47,7 @@ from torch import nn
 from agents.common import (
     CLEANRL_ALGO,
     DEFAULT_ENV_ID,
+    META_FILE,
     AgentError,
     CliParser,
     cli_error,
@@ -55,7 +56,7 @@ from agents.common import (
 )
 
 PROG = "ppo_cleanrl"
-AGENT_FILE, META_FILE, PROGRESS_FILE = "agent.pt", "meta.json", "progress.csv"
+AGENT_FILE, PROGRESS_FILE = "agent.pt", "progress.csv"
 
 
 @dataclass

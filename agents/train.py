@@ -37,8 +37,9 @@ The YAML (``configs/agents/*.yaml``) has two top-level keys:
   mean is ``tanh``-bounded inside the action limits, so that a torque at its limit
   still gets a gradient back below it; rl-zoo3 trains the plain ``MlpPolicy``),
   ``pretrain`` (PPO, not with ``init_from``: a mapping ``{teacher: slip_control,
-  steps: 100000, epochs: 30, batch_size: 256, learning_rate: 1e-3}``: before PPO,
-  fit the policy to a baseline's actions, see :mod:`agents.pretrain`; the cloned
+  steps: 100000, epochs: 30, batch_size: 256, learning_rate: 1e-3,
+  dagger_iterations: 0, dagger_steps: 50000}``: before PPO, fit the policy to a
+  baseline's actions, then DAgger rounds, see :mod:`agents.pretrain`; the cloned
   policy is saved in ``DIR/pretrained/``).
 
 Seeds: the training envs are seeded ``seed, seed + 1, ... seed + n_envs - 1`` at their
@@ -83,7 +84,16 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.common import AgentError, CliParser, cli_error, gym_make_kwargs, make_env
+from agents.common import (
+    META_FILE,
+    MODEL_FILE,
+    VECNORM_FILE,
+    AgentError,
+    CliParser,
+    cli_error,
+    gym_make_kwargs,
+    make_env,
+)
 from agents.pretrain import DAGGER_SEED_STRIDE, PRETRAIN_SEED_OFFSET, PretrainConfig, behaviour_clone, pretrain_config
 
 PROG = "train"
@@ -117,7 +127,7 @@ UNSUPPORTED_RL_ZOO_KEYS = ("env_wrapper", "vec_env_wrapper", "frame_stack", "cal
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 MONITOR_INFO_KEYWORDS = ("position_m", "immobilised", "reached_goal")
 """``info`` keys written to the monitor files at the end of each episode."""
-MODEL_FILE, VECNORM_FILE, META_FILE, CONFIG_FILE = "model.zip", "vecnormalize.pkl", "meta.json", "config.yaml"
+CONFIG_FILE = "config.yaml"
 INTERRUPTED_EXIT_CODE = 130
 
 
