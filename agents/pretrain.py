@@ -186,13 +186,16 @@ def behaviour_clone(model: Any, venv: Any, cfg: PretrainConfig, env_id: str, env
                 torch.as_tensor(np.clip(np.concatenate(act_all), -TARGET_LIMIT, TARGET_LIMIT), dtype=torch.float32),
                 torch.as_tensor(np.asarray(ret_n, dtype=np.float32)))
 
-    for k in range(cfg.dagger_iterations + 1):
-        if k == 0:
-            obs, act, ret, eps = collect(cfg, env_id, env_kwargs, seed, gamma)
-        else:
-            obs, act, ret, eps = collect(cfg, env_id, env_kwargs, seed, gamma, learner=learner,
-                                         steps=cfg.dagger_steps,
-                                         first_seed=seed + PRETRAIN_SEED_OFFSET + k * DAGGER_SEED_STRIDE)
+    def losses(x: Any, y: Any, v: Any) -> tuple[Any, Any]:
+        """Mean squared errors of the action mean against ``y`` and of the value against ``v``."""
+        latent_pi, latent_vf = policy.mlp_extractor(policy.extract_features(x))
+        pi = ((policy.action_net(latent_pi) - y) ** 2).mean()
+        return pi, ((policy.value_net(latent_vf).squeeze(-1) - v) ** 2).mean()
+
+    for k in range(cfg.dagger_iterations + 1):  # round 0: the teacher drives; then DAgger rounds
+        obs, act, ret, eps = collect(cfg, env_id, env_kwargs, seed, gamma, learner=learner if k else None,
+                                     steps=cfg.dagger_steps if k else cfg.steps,
+                                     first_seed=seed + PRETRAIN_SEED_OFFSET + k * DAGGER_SEED_STRIDE)
         episodes += eps
         obs_all.append(obs)
         act_all.append(act)
@@ -206,18 +209,13 @@ def behaviour_clone(model: Any, venv: Any, cfg: PretrainConfig, env_id: str, env
             order = torch.randperm(x.shape[0], generator=gen)
             for start in range(0, x.shape[0], cfg.batch_size):
                 idx = order[start:start + cfg.batch_size]
-                latent_pi, latent_vf = policy.mlp_extractor(policy.extract_features(x[idx]))
-                pi_loss = ((policy.action_net(latent_pi) - y[idx]) ** 2).mean()
-                vf_loss = ((policy.value_net(latent_vf).squeeze(-1) - v[idx]) ** 2).mean()
+                pi_loss, vf_loss = losses(x[idx], y[idx], v[idx])
                 opt.zero_grad()
                 (pi_loss + 0.5 * vf_loss).backward()
                 opt.step()
         policy.set_training_mode(False)
-    x, y, v = tensors()
-    with torch.no_grad():
-        latent_pi, latent_vf = policy.mlp_extractor(policy.extract_features(x))
-        pi_final = float(((policy.action_net(latent_pi) - y) ** 2).mean())
-        vf_final = float(((policy.value_net(latent_vf).squeeze(-1) - v) ** 2).mean())
+    with torch.no_grad():  # over all the data of the last round (the statistics have not moved since)
+        pi_final, vf_final = (float(t) for t in losses(x, y, v))
     return {"teacher": cfg.teacher, "steps": int(x.shape[0]), "episodes": episodes, "epochs": cfg.epochs,
             "dagger_iterations": cfg.dagger_iterations, "action_mse": pi_final, "value_mse": vf_final,
             "wall_s": round(time.perf_counter() - t0, 2)}
