@@ -204,7 +204,7 @@ def train(args: Args, out: str | Path, log: Any = None) -> dict[str, Any]:
     S, N = args.num_steps, args.num_envs
     obs_buf = torch.zeros((S, N, n_obs))
     act_buf = torch.zeros((S, N, n_act))
-    logp_buf, rew_buf, val_buf, nval_buf = (torch.zeros((S, N)) for _ in range(4))
+    logp_buf, rew_buf, val_buf = (torch.zeros((S, N)) for _ in range(3))
     term_buf, done_buf, valid_buf = (torch.zeros((S, N)) for _ in range(3))
 
     next_obs_np, _ = envs.reset(seed=args.seed)
@@ -229,15 +229,17 @@ def train(args: Args, out: str | Path, log: Any = None) -> dict[str, Any]:
             term_buf[t] = torch.as_tensor(term, dtype=torch.float32)
             done = np.logical_or(term, trunc)
             done_buf[t] = torch.as_tensor(done, dtype=torch.float32)
-            with torch.no_grad():
-                nval_buf[t] = agent.value(next_obs)  # at an episode's end: its final observation
             resetting = done_buf[t].clone()
             if "episode" in info:
                 for i in np.flatnonzero(info["_episode"]):
                     returns.append(float(info["episode"]["r"][i]))
                     distances.append(float(info["position_m"][i]))
 
-        adv = advantages(rew_buf, val_buf, nval_buf, term_buf, done_buf, args.gamma, args.gae_lambda)
+        # The value after step t is the value at step t + 1 (at an episode's end, of its final
+        # observation: NEXT_STEP feeds it to the reset-only step), and after the last step, of next_obs.
+        with torch.no_grad():
+            nval = torch.cat((val_buf[1:], agent.value(next_obs)[None]))
+        adv = advantages(rew_buf, val_buf, nval, term_buf, done_buf, args.gamma, args.gae_lambda)
         ret = adv + val_buf
         keep = valid_buf.reshape(-1) > 0
         b_obs, b_act = obs_buf.reshape(-1, n_obs)[keep], act_buf.reshape(-1, n_act)[keep]
