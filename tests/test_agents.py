@@ -434,6 +434,9 @@ def test_pretraining_clones_the_teacher_and_its_returns(tmp_path: Path) -> None:
                          ({"pretrain": {"steps": 0}}, "pretrain.steps = 0"),
                          ({"pretrain": {"dagger_iterations": -1}}, "pretrain.dagger_iterations = -1"),
                          ({"pretrain": {"speed": 1}}, "pretrain.speed"),
+                         ({"pretrain": {"learning_rate": 0}}, "pretrain.learning_rate = 0"),
+                         ({"pretrain": 5}, "softsoil.pretrain = 5"),
+                         ({"pretrain": {}, "init_from": str(tmp_path / "a")}, "no init_from"),
                          ({"pretrain": {}, "algo": "sac"}, "needs algo ppo")):
         with pytest.raises(AgentError) as err:
             tr.config_from_dict({SAND: {"n_timesteps": 100}, "softsoil": bad})

@@ -13,7 +13,7 @@ import torch
 
 from agents import evaluate as ev
 from agents import ppo_cleanrl as pc
-from agents.common import AgentError
+from agents.common import AgentError, make_env
 
 
 def _gae_by_hand(r: list[float], v: list[float], nv: list[float], term: list[int], done: list[int],
@@ -96,3 +96,14 @@ def test_bad_agent_file_is_named(tmp_path: Path) -> None:
     (tmp_path / pc.AGENT_FILE).write_bytes(b"not a torch file")
     with pytest.raises(AgentError, match=r"cannot load agent\.pt"):
         pc.CleanRLPolicy(tmp_path)
+
+
+def test_an_agent_for_other_spaces_is_refused_by_evaluate(tmp_path: Path) -> None:
+    """An agent.pt trained for another observation size is named, with both shapes."""
+    torch.save({"state_dict": pc.Agent(10, 8, 16).state_dict(), "obs_mean": torch.zeros(10),
+                "obs_var": torch.ones(10), "n_obs": 10, "n_act": 8, "hidden": 16, "bounded_mean": False},
+               tmp_path / pc.AGENT_FILE)
+    (tmp_path / pc.META_FILE).write_text(json.dumps({"algo": "cleanrl_ppo"}))
+    env = make_env("SoftSoil/LAV8x8-DrySand-v0", {"time_limit": 1.0})
+    with pytest.raises(AgentError, match=r"trained for 10 observations and 8 actions"):
+        ev.load_trained(tmp_path, env)
