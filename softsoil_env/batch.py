@@ -25,7 +25,20 @@ import numpy.typing as npt
 
 from . import soil_tire as st
 from .params import G
-from .simulation import SC_ENERGY, W_SLIP, W_SPIN, SimStorage, Simulation
+from .simulation import (
+    SC_BELLY_LOAD,
+    SC_ENERGY,
+    SC_OFF_COURSE,
+    W_DRIVE,
+    W_SLIP,
+    W_SLIP_UNLOADED,
+    W_SPIN,
+    WS_RADIUS,
+    SimStorage,
+    Simulation,
+    tractive_efficiency,
+    vehicle_tractive_efficiency,
+)
 from .task import OBS_SIZE, SLIP_PENALTIES, observation_bounds, stuck_window
 from .vehicle import N_WHEELS
 
@@ -40,7 +53,9 @@ IntArray = npt.NDArray[np.int64]
 PARALLEL_MIN_SLOTS = 8
 # Columns of EpisodeBatch.terms and .flags.
 T_PROGRESS, T_SLIP, T_ENERGY = range(3)
-F_REACHED, F_STUCK, F_PITCHED = range(3)
+F_REACHED, F_STUCK, F_PITCHED, F_OFF_COURSE = range(4)
+#: Episode-end flags, by their ``info`` key, in column order.
+FLAG_KEYS = ("reached_goal", "immobilised", "pitched_over", "left_course")
 # Entries of the task parameter vector.
 (P_PROGRESS_W, P_SLIP_THR, P_SLIP_W, P_ENERGY_W, P_STUCK_MIN_T, P_STUCK_DIST, P_STUCK_DEPTH,
  P_PITCH_LIMIT, P_SLIP_MODE) = range(9)
@@ -84,7 +99,7 @@ class EpisodeBatch:
         self.radius = np.ones(n)
         self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
         self.terms = np.zeros((n, 3))
-        self.flags = np.zeros((n, 3), dtype=np.bool_)
+        self.flags = np.zeros((n, len(FLAG_KEYS)), dtype=np.bool_)
         self.low, self.high = observation_bounds()
         self.all_slots = np.arange(n, dtype=np.int64)
         self.max_torque = e0.max_torque
@@ -199,7 +214,7 @@ def observe_slots(slots: IntArray, state: FloatArray, extra: FloatArray, out: Fl
         for w in range(n):
             o[w] = extra[e, w, W_SLIP]
             o[n + w] = out[e, w, st.O_SINKAGE]
-            o[2 * n + w] = extra[e, w, W_SPIN] * wheel_state[e, w, 1]
+            o[2 * n + w] = extra[e, w, W_SPIN] * wheel_state[e, w, WS_RADIUS]
             o[3 * n + w] = out[e, w, st.O_DEFLECTION]
             o[4 * n + w] = out[e, w, st.O_LOAD] / static_load[e]
         o[5 * n] = state[e, 0, 2]
@@ -225,7 +240,8 @@ def task_step(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatA
     energy weight times the positive drive work of the step per newton of weight.
     Flags: reached the course end; immobilised (less than ``stuck_distance`` in the
     last ``stuck_time`` after ``stuck_min_time``, or mean wheel depth past
-    ``stuck_depth`` radii); pitched past the limit.
+    ``stuck_depth`` radii); pitched past the limit; left the course (a wheel's contact
+    reached past an end of the soil memory, as when reversing past the lead-in).
     """
     observe_slots(slots, state, extra, out, wheel_state, static_load, low, high, obs)
     window = history.shape[1] - 1
@@ -266,3 +282,41 @@ def task_step(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatA
         flags[e, F_REACHED] = x >= course_end[e]
         flags[e, F_STUCK] = crawling or sunk
         flags[e, F_PITCHED] = abs(state[e, 0, 4]) > task[P_PITCH_LIMIT]
+        flags[e, F_OFF_COURSE] = scalars[e, SC_OFF_COURSE] > 0.0
+
+
+def physical_info(storage: SimStorage, rows: npt.NDArray[np.int64] | slice) -> dict[str, npt.NDArray[np.float64]]:
+    """The physical readings of ``info`` for the storage rows ``rows`` (copies; per-wheel arrays
+    have a last axis of 8, per-vehicle ones none), shared by the single and the batched env.
+
+    Keys and units: ``slip`` (against the effective radius) and ``slip_unloaded``
+    (against the unloaded radius) [-], ``sinkage_m`` (below the surface met),
+    ``depth_m`` (lowest tire point below the original surface), ``tire_deflection_m``,
+    ``load_N``, ``drawbar_pull_N`` (thrust less compaction and bulldozing),
+    ``motion_resistance_N`` (compaction plus bulldozing), ``torque_Nm`` (drive, after
+    the engine's limits), ``tractive_efficiency`` (``DP V / (T w)``, 0 unpowered) per
+    wheel; ``tractive_efficiency_vehicle`` (``sum DP V / sum T w``), ``mean_slip``,
+    ``mean_sinkage_m`` (mean of ``depth_m``), ``drive_energy_J`` (drive work since the
+    episode began) and ``belly_load_N`` (soil force on the hull's belly) per vehicle.
+    """
+    extra = storage.extra[rows]
+    out = storage.out[rows]
+    depth = out[..., st.O_DEPTH].copy()
+    slip = extra[..., W_SLIP].copy()
+    return {
+        "slip": slip,
+        "slip_unloaded": extra[..., W_SLIP_UNLOADED].copy(),
+        "sinkage_m": out[..., st.O_SINKAGE].copy(),
+        "depth_m": depth,
+        "tire_deflection_m": out[..., st.O_DEFLECTION].copy(),
+        "load_N": out[..., st.O_LOAD].copy(),
+        "drawbar_pull_N": out[..., st.O_DRAWBAR].copy(),
+        "motion_resistance_N": out[..., st.O_RESISTANCE] + out[..., st.O_BULLDOZING],
+        "torque_Nm": extra[..., W_DRIVE].copy(),
+        "tractive_efficiency": tractive_efficiency(extra),
+        "tractive_efficiency_vehicle": np.asarray(vehicle_tractive_efficiency(extra), dtype=np.float64),
+        "mean_slip": slip.sum(axis=-1) / N_WHEELS,
+        "mean_sinkage_m": depth.sum(axis=-1) / N_WHEELS,
+        "drive_energy_J": storage.scalars[rows, SC_ENERGY].copy(),
+        "belly_load_N": storage.scalars[rows, SC_BELLY_LOAD].copy(),
+    }

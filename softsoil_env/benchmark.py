@@ -37,6 +37,9 @@ from softsoil_env.env import SoftSoilEnv
 PEER = "BipedalWalker-v3"
 SCALING_START_SPEED = 5.0
 """Initial speed of the ``--scaling`` runs [m/s] (a 100 m course holds 210 steps at it)."""
+SCALING_TORQUE = 0.3
+"""Constant action of the ``--scaling`` runs (a fraction of full torque): enough to keep the
+vehicle rolling on dry sand against its motion resistance (about 0.09 of its weight)."""
 
 
 def _peak_rss_mb() -> float:
@@ -86,14 +89,14 @@ def step_cost_us(course_length: float, first: int, count: int, seed: int = 0,
     """Mean wall time [us] of control steps ``first .. first + count`` of one episode, and
     the mean speed [m/s] over them.
 
-    A constant 10 % torque on dry sand, on a course of ``course_length`` m, no time
-    limit in reach, so that step 10,000 is still mid-course; ``initial_speed`` [m/s]
+    A constant :data:`SCALING_TORQUE` on dry sand, on a course of ``course_length`` m, no
+    time limit in reach, so that step 10,000 is still mid-course; ``initial_speed`` [m/s]
     gives the vehicle a running start (it still speeds up slowly at this torque: the
     late steps run faster, which, if anything, costs more cell writes per substep).
     """
     env = SoftSoilEnv(course_length=course_length, time_limit=1e6, stuck_min_time=1e3, initial_speed=initial_speed)
     env.reset(seed=seed)
-    a = np.full(env.action_space.shape or (1,), 0.1, dtype=np.float32)
+    a = np.full(env.action_space.shape or (1,), SCALING_TORQUE, dtype=np.float32)
     for _ in range(first):
         env.step(a)
     speed = 0.0
@@ -183,7 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.scaling:
         sc = _run({"kind": "scaling", "count": 200})
         cost = sc["cost"]
-        print(f"\nper-step cost [us] (constant 10 % torque on dry sand from {sc['start_speed']:g} m/s; "
+        print(f"\nper-step cost [us] (constant {100 * SCALING_TORQUE:g} % torque on dry sand from "
+              f"{sc['start_speed']:g} m/s; "
               "200 steps each; mean speed over them):")
         for key, label in (("100:10", "100 m course, steps 10-210"), ("1000:10", "1 km course, steps 10-210"),
                            ("20000:10", "20 km course, steps 10-210"),

@@ -118,6 +118,9 @@ _TERRAIN_SPEC: dict[str, tuple[str, Callable[[Any], Any]]] = {
     "shear_modulus_m": ("shear_modulus", _scale(1.0)),
     "k_0_kn": ("k_0", _scale(KN)),
     "A_u_kn": ("A_u", _scale(KN)),
+    "unit_weight_kn_per_m3": ("unit_weight", _scale(KN)),
+    "slip_sinkage": ("slip_sinkage", _scale(1.0)),
+    "reload_loss": ("reload_loss", _scale(1.0)),
 }
 
 
@@ -155,6 +158,12 @@ _TIRE_SPEC: dict[str, tuple[str, Callable[[Any], Any]]] = {
     "rolling_resistance_coefficient": ("rolling_resistance_coefficient", _scale(1.0)),
     "radial_damping_kns_per_m": ("radial_damping", _scale(KN)),
     "radial_damping_load_kn": ("radial_damping_load", _scale(KN)),
+    "section_height_m": ("section_height", _scale(1.0)),
+    "rim_stop_deflection_m": ("rim_stop_deflection", _scale(1.0)),
+    "rim_stop_stiffness_kpa_per_m": ("rim_stop_stiffness", _scale(KPA)),
+    "hysteresis_deflection_share": ("hysteresis_deflection_share", _scale(1.0)),
+    "hysteresis_reference_load_kn": ("hysteresis_reference_load", _scale(KN)),
+    "hysteresis_reference_inflation_kpa": ("hysteresis_reference_inflation", _scale(KPA)),
 }
 
 
@@ -186,6 +195,13 @@ _VEHICLE_SPEC: dict[str, tuple[str, Callable[[Any], Any]]] = {
     "engine_power_kw": ("engine_power", _scale(1e3)),
     "hull_length_m": ("hull_length", _scale(1.0)),
     "hull_height_m": ("hull_height", _scale(1.0)),
+    "ground_clearance_m": ("ground_clearance", _scale(1.0)),
+    "belly_width_m": ("belly_width", _scale(1.0)),
+    "belly_front_overhang_m": ("belly_front_overhang", _scale(1.0)),
+    "belly_rear_overhang_m": ("belly_rear_overhang", _scale(1.0)),
+    "belly_damping_kns_per_m3": ("belly_damping", _scale(KN)),
+    "top_speed_kmh": ("top_speed", _scale(1.0 / 3.6)),
+    "drag_area_m2": ("drag_area", _scale(1.0)),
     "tire": ("tire", _identity),
 }
 

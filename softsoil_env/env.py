@@ -13,7 +13,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from . import config
-from .batch import F_PITCHED, F_REACHED, F_STUCK, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch
+from .batch import FLAG_KEYS, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch, physical_info
 from .params import LB, ParameterError, TerrainParams, value_range
 from .simulation import SimStorage, Simulation, SimulationParams
 from .task import OBS_SIZE, RewardParams, observation_bounds
@@ -90,6 +90,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
       default: the paper's stepped torque barely moves the vehicle before 9 s), or
       its wheels sank past ``stuck_depth`` of the tire radius (high-centred);
     * terminated, ``info["pitched_over"]``: ``|pitch| > pitch_limit``;
+    * terminated, ``info["left_course"]``: a wheel's contact reached past either end of
+      the soil memory (reversing more than 10 m past the start: its soil would be wrong);
     * truncated: the time limit ``time_limit`` s (40 s by default, the paper's run).
 
     ## Arguments
@@ -211,7 +213,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.sim = self._start_episode(self._batch.storage, 0, options)
         self._batch.begin(0, self.sim)
         terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
-        info = self._info(terms, reached=False, stuck=False, pitched=False)
+        info = self._info(terms, np.zeros(len(FLAG_KEYS), dtype=np.bool_))
         if self.render_mode == "human":
             self.render()
         return self._batch.obs[0].copy(), info
@@ -256,24 +258,22 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         terms = {"reward_progress": float(t[T_PROGRESS]), "reward_slip": float(t[T_SLIP]),
                  "reward_energy": float(t[T_ENERGY])}
         reward = float(t[T_PROGRESS] + t[T_SLIP] + t[T_ENERGY])
-        reached, stuck, pitched = bool(f[F_REACHED]), bool(f[F_STUCK]), bool(f[F_PITCHED])
-        terminated = reached or stuck or pitched
+        terminated = bool(f.any())
         truncated = bool(not terminated and self.sim.time >= self.time_limit - 1e-9)
-        info = self._info(terms, reached, stuck, pitched)
+        info = self._info(terms, f)
         if self.render_mode == "human":
             self.render()
         return batch.obs[0].copy(), reward, terminated, truncated, info
 
-    def _info(self, terms: dict[str, float], reached: bool, stuck: bool, pitched: bool) -> dict[str, Any]:
+    def _info(self, terms: dict[str, float], flags: npt.NDArray[np.bool_]) -> dict[str, Any]:
         sim = self.sim
-        assert sim is not None
+        assert sim is not None and self._batch is not None
         hull = sim.hull
         x = sim.position
         course = sim.course
         seg = course.segments[0] if len(course.segments) == 1 else course.segments[course.segment_at(x)]
-        slip = sim.wheel_slip.copy()
-        depth = sim.wheel_depth.copy()
-        return {
+        readings = physical_info(self._batch.storage, slice(0, 1))
+        info: dict[str, Any] = {
             **terms,
             "time_s": sim.time,
             "position_m": x,
@@ -281,20 +281,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             "pitch_rad": float(hull[4]),
             "gvw_klb": sim.vehicle_params.gross_weight_klb,
             "terrain": seg.terrain.name,
-            "slip": slip,
-            "sinkage_m": sim.wheel_sinkage.copy(),
-            "depth_m": depth,
-            "tire_deflection_m": sim.tire_deflection.copy(),
-            "load_N": sim.wheel_load.copy(),
-            "drawbar_pull_N": sim.drawbar_pull.copy(),
-            "torque_Nm": sim.applied_torque.copy(),
-            "mean_slip": float(slip.sum()) / N_WHEELS,
-            "mean_sinkage_m": float(depth.sum()) / N_WHEELS,
-            "drive_energy_J": sim.energy_drive,
-            "reached_goal": reached,
-            "immobilised": stuck,
-            "pitched_over": pitched,
         }
+        for key, value in readings.items():
+            info[key] = value[0] if value.ndim > 1 else float(value[0])
+        for key, flag in zip(FLAG_KEYS, flags):
+            info[key] = bool(flag)
+        return info
 
     # ------------------------------------------------------------------ rendering
 

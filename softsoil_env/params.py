@@ -87,6 +87,15 @@ class TerrainParams:
     """Unloading/reloading stiffness at zero sinkage [N/m^3]."""
     A_u: float
     """Growth of the unloading stiffness with sinkage [N/m^4]."""
+    unit_weight: float = 16e3
+    """Bulk unit weight gamma of the soil [N/m^3], for the bulldozing resistance
+    (documented default 16 kN/m^3, a medium-dense mineral soil)."""
+    slip_sinkage: float = 0.0
+    """Slip-sinkage (excavation) coefficient kappa [-]: depth of soil a slipping rim digs
+    out per metre it slips, ``de/dt = kappa |w r_e - V|`` (``docs/model.md``, sec. 4)."""
+    reload_loss: float = 0.0
+    """Share of the elastic rebound ``p_u / k_u`` that a reloading pass does not recover
+    [-] (0: loss-free reloading along Wong's line; ``docs/model.md``, sec. 5)."""
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -99,6 +108,9 @@ class TerrainParams:
         _check(o, "shear_modulus", self.shear_modulus, 0.0, 1.0, lo_open=True, unit="[m]")
         _check(o, "k_0", self.k_0, 0.0, None, unit="[N/m^3]")
         _check(o, "A_u", self.A_u, 0.0, None, unit="[N/m^4]")
+        _check(o, "unit_weight", self.unit_weight, 0.0, 3e4, unit="[N/m^3]")
+        _check(o, "slip_sinkage", self.slip_sinkage, 0.0, 1.0, unit="[-]")
+        _check(o, "reload_loss", self.reload_loss, 0.0, 1.0, unit="[-]")
         if self.k_0 + self.A_u <= 0.0:
             raise ParameterError(f"{o}: k_0 + A_u = {self.k_0 + self.A_u!r}: expected > 0 "
                                  "(soil must unload along a finite stiffness)")
@@ -130,6 +142,19 @@ class TireParams:
     """Radial (vertical) carcass damping [N s/m] at full contact."""
     radial_damping_load: float = 10e3
     """Load [N] below which the radial damping fades in linearly (no step at touch-down)."""
+    section_height: float = 0.28
+    """Section height [m]: the deflection can never exceed it."""
+    rim_stop_deflection: float = 0.22
+    """Deflection [m] at which the carcass bottoms on the rim (the rim stop)."""
+    rim_stop_stiffness: float = 20e6
+    """Growth of the ground pressure with deflection past the rim stop [Pa/m]."""
+    hysteresis_deflection_share: float = 0.0
+    """Share of ``f_r`` that grows in proportion to the deflection [-]:
+    ``f_r(delta) = f_r0 (1 - s + s delta / delta_ref)`` (``docs/model.md``, sec. 6)."""
+    hysteresis_reference_load: float = 15.6e3
+    """Load [N] at which ``f_r0`` holds (on a hard road), for ``delta_ref``."""
+    hysteresis_reference_inflation: float = 350e3
+    """Inflation [Pa] at which ``f_r0`` holds (on a hard road), for ``delta_ref``."""
     name: str = "tire"
 
     def __post_init__(self) -> None:
@@ -144,10 +169,44 @@ class TireParams:
         _check(o, "rolling_resistance_coefficient", self.rolling_resistance_coefficient, 0.0, 0.2, unit="[-]")
         _check(o, "radial_damping", self.radial_damping, 0.0, 1e6, unit="[N s/m]")
         _check(o, "radial_damping_load", self.radial_damping_load, 0.0, 1e7, lo_open=True, unit="[N]")
+        _check(o, "section_height", self.section_height, 0.01, self.radius, unit="[m]")
+        _check(o, "rim_stop_deflection", self.rim_stop_deflection, 0.0, self.section_height, lo_open=True,
+               unit="[m]")
+        _check(o, "rim_stop_stiffness", self.rim_stop_stiffness, 0.0, 1e9, unit="[Pa/m]")
+        _check(o, "hysteresis_deflection_share", self.hysteresis_deflection_share, 0.0, 1.0, unit="[-]")
+        _check(o, "hysteresis_reference_load", self.hysteresis_reference_load, 0.0, 1e6, lo_open=True, unit="[N]")
+        _check(o, "hysteresis_reference_inflation", self.hysteresis_reference_inflation, 0.0, 2e6, lo_open=True,
+               unit="[Pa]")
 
     def inflation_for(self, terrain_name: str) -> float:
         """Inflation pressure [Pa] used on the named terrain."""
         return dict(self.inflation_by_terrain).get(terrain_name, self.inflation_pressure)
+
+    def road_deflection(self, load: float, inflation: float) -> float:
+        """Deflection [m] of this tire on a rigid road under ``load`` [N] at ``inflation`` [Pa].
+
+        The soil-tire model's tire on a surface that does not yield: the flat portion
+        alone carries the load, ``W = p_g(delta) b 2 r sin(theta_c)`` with
+        ``p_g = p_i + p_c0 + k_carcass delta`` and ``cos(theta_c) = 1 - delta / r``
+        (no rim stop: used at working loads only). The reference of the deflection-
+        dependent hysteresis.
+        """
+        r, b = self.radius, self.width
+
+        def carried(delta: float) -> float:
+            p_g = inflation + self.carcass_pressure + self.carcass_stiffness * delta
+            return p_g * b * 2.0 * math.sqrt(max(delta * (2.0 * r - delta), 0.0))
+
+        lo, hi = 0.0, r
+        if carried(hi) <= load:
+            return hi
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            if carried(mid) < load:
+                lo = mid
+            else:
+                hi = mid
+        return 0.5 * (lo + hi)
 
 
 @dataclass(frozen=True)
@@ -160,18 +219,58 @@ class ModelParams:
     """Speed scale of the tanh fade-in of motion resistance [m/s]."""
     relaxation_length: float = 0.25
     """Longitudinal relaxation length of the transient slip model [m]; 0 = steady slip."""
+    travel_direction_length: float = 0.25
+    """Travel [m] over which a wheel's direction of travel (which side's soil it meets)
+    follows a reversal of its speed; held while it stands. About the entry chord
+    ``r sin(theta_1)`` (0.3 m on dry sand): the entry moves to the other side of the
+    contact as the wheel travels that far back, and a wheel rocking by a centimetre or
+    two at rest keeps meeting the soil ahead."""
     shear_scale: float = 1.0
     """Calibration factor on shear stress (tread, dynamic effects) [-]."""
     stiffness_scale: float = 1.0
     """Calibration factor on the Bekker modulus (the paper's extra soil stiffness) [-]."""
+    slip_sinkage: bool = True
+    """Slip-sinkage and dig-in: a slipping rim excavates the soil under it (the terrain's
+    ``slip_sinkage`` coefficient), and the deeper rut is kept in the soil memory."""
+    bulldozing: bool = True
+    """Bulldozing resistance of the soil pushed ahead of a sunk wheel (Bekker; Wong)."""
+    reload_hysteresis: bool = True
+    """Lossy reloading in the ruts: each reloading pass sinks a share (the terrain's
+    ``reload_loss``) of the elastic rebound deeper (Wong's repetitive loading)."""
+    deflection_hysteresis: bool = True
+    """Tire hysteresis growing with deflection (the tire's ``hysteresis_deflection_share``);
+    off: the constant ``f_r`` of the paper's model."""
+    rim_stop: bool = True
+    """Deflection bounded by the section height, with the rim stop's stiffness past
+    ``rim_stop_deflection``; off: unbounded deflection."""
+    hull_contact: bool = True
+    """The hull's belly meets the soil (support and drag) when the wheels sink past the
+    ground clearance; off: the hull passes through the soil."""
+    arc_kinematics: bool = True
+    """Bound the braking shear on the entry and exit arcs by their own kinematics (the
+    Wong-Reece sliding of a rim that rolls, ``docs/model.md`` sec. 3), so the soil's
+    shear never does work on the wheel; driving wheels keep the paper's uniform slip.
+    Off: the paper's uniform slip ``j = i s`` everywhere."""
+
+    @classmethod
+    def paper(cls, **changes: Any) -> ModelParams:
+        """The reference paper's model: every extension of ``docs/model.md`` sec. 4-9 off."""
+        off = dict(slip_sinkage=False, bulldozing=False, reload_hysteresis=False, deflection_hysteresis=False,
+                   rim_stop=False, hull_contact=False, arc_kinematics=False)
+        return cls(**{**off, **changes})
 
     def __post_init__(self) -> None:
         _check("model", "slip_speed_floor", self.slip_speed_floor, 0.0, 10.0, lo_open=True, unit="[m/s]")
         _check("model", "resistance_fade_speed", self.resistance_fade_speed, 0.0, 10.0, lo_open=True,
                unit="[m/s]")
         _check("model", "relaxation_length", self.relaxation_length, 0.0, 10.0, unit="[m]")
+        _check("model", "travel_direction_length", self.travel_direction_length, 1e-4, 10.0, unit="[m]")
         _check("model", "shear_scale", self.shear_scale, 0.0, 10.0, lo_open=True, unit="[-]")
         _check("model", "stiffness_scale", self.stiffness_scale, 0.0, 100.0, lo_open=True, unit="[-]")
+        for name in ("slip_sinkage", "bulldozing", "reload_hysteresis", "deflection_hysteresis", "rim_stop",
+                     "hull_contact", "arc_kinematics"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"model.{name} = {getattr(self, name)!r}: expected true or false")
 
 
 def replace_checked(obj: Any, **changes: Any) -> Any:

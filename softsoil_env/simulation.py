@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from . import soil_tire as st
 from .params import G, ModelParams, ParameterError, _check
-from .terrain import Course, TrackMemory
+from .terrain import COMPACTION, EXCAVATION, Course, TrackMemory
 from .vehicle import (
     C_IO_WORDS,
     C_READ_DATA,
@@ -92,114 +92,176 @@ class SimulationParams:
         return int(n)
 
 
+# Columns of SimStorage.scalars: grid origin [m] and cell size [m], engine power per wheel
+# [W], drive energy [J], off-course flag, the hull belly's geometry in the hull frame
+# (height, rear and front ends [m], width [m], damping [N s/m^3]) and its soil load [N],
+# the road top speed [m/s] (0: none) and the drag coefficient 0.5 rho C_d A [kg/m].
+(SC_ORIGIN, SC_CELL, SC_POWER, SC_ENERGY, SC_OFF_COURSE, SC_BELLY_Y, SC_BELLY_X0, SC_BELLY_X1, SC_BELLY_W,
+ SC_BELLY_DAMP, SC_BELLY_LOAD, SC_TOP_SPEED, SC_DRAG) = range(13)
+SCALARS = 13
+#: Air density for the aerodynamic drag [kg/m^3] (ISA sea level, rounded).
+AIR_DENSITY = 1.2
+#: Points along the belly at which its soil contact is evaluated.
+N_BELLY = 8
+
 # Per-wheel diagnostic columns written by wheel_soil_step besides the soil-tire outputs.
-W_SLIP, W_SPIN, W_SPEED, W_FX, W_NET_TORQUE, W_HYST_TORQUE, W_DRIVE = range(7)
-WHEEL_EXTRA = 7
+W_SLIP, W_SPIN, W_SPEED, W_FX, W_NET_TORQUE, W_HYST_TORQUE, W_DRIVE, W_SLIP_UNLOADED = range(8)
+WHEEL_EXTRA = 8
+# Per-wheel state columns (SimStorage.wheel_state), carried from substep to substep.
+WS_SLIP, WS_RADIUS, WS_CELL, WS_DEPTH, WS_DIR, WS_DIG, WS_SHIFT = range(7)
+WHEEL_STATE = 7
+# Entries of the model-settings vector handed to the kernels (see SimStorage.kernel_params).
+K_DT, K_RELAX, K_FLOOR, K_FADE, K_DIR_LENGTH = range(5)
+KERNEL_PARAMS = 5
+# Fields of the soil memory (SimStorage.memory[slot, track, field, cell]); tracks 0 and 1
+# are the left and right wheel tracks, BELLY_STRIP the soil between them under the belly.
+M_COMPACTION, M_EXCAVATION = COMPACTION, EXCAVATION
+MEMORY_FIELDS = 2
+BELLY_STRIP = 2
+MEMORY_TRACKS = 3
 
 
 @nb.njit(cache=True)
 def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray,
-                    wheel_state: FloatArray, compaction: FloatArray, cell_segment: npt.NDArray[np.int64],
-                    terrain_table: FloatArray, tire: FloatArray, origin: float, cell_size: float, dt: float,
-                    relaxation_length: float, speed_floor: float, fade_speed: float, wheel_power: float,
+                    wheel_state: FloatArray, memory: FloatArray, cell_segment: npt.NDArray[np.int64],
+                    terrain_table: FloatArray, tire: FloatArray, scalars: FloatArray, kp: FloatArray,
                     out: FloatArray, extra: FloatArray, force: FloatArray) -> None:
     """Soil contact of every wheel for one substep, and the soil memory update.
 
-    How a wheel meets the soil memory (MODEL.md section 4):
+    How a wheel meets the soil memory (``docs/model.md``, sec. 3 and 4):
 
     * the surface it enters is read at its entry point, a chord ``r sin(theta_1)``
-      ahead of the centre (behind it when reversing), blended smoothly through zero
-      speed so that a wheel at rest does not flip between the soil ahead and its own
-      rut;
-    * the history under it is the deepest of what earlier wheels left in the cell
-      under the centre and the wheel's own deepest sinkage since it entered that cell,
-      so a wheel that lifts unloads along Wong's stiff line;
-    * a cell is written (deepest compaction kept) when the centre leaves it, so a
-      wheel never reads its own rut as the soil ahead.
+      ahead of the centre in its direction of travel. That direction is a state that
+      follows the sign of the speed over ``K_DIR_LENGTH`` of travel and holds while
+      the wheel stands: a wheel at rest keeps meeting the soil on the side it was
+      going to, never its own rut on the other side;
+    * the soil under it starts at the deepest of what earlier wheels dug out (plus one
+      plastic reloading increment, :func:`~softsoil_env.soil_tire.reload_increment`)
+      and what it has dug itself (:func:`~softsoil_env.soil_tire.advance_dig`); its
+      history is the deepest of the earlier compaction (plus the same increment) and
+      the wheel's own deepest sinkage since it entered that cell, so a wheel that lifts
+      unloads along Wong's stiff line;
+    * a cell is written (deepest compaction and deepest dig kept) when the centre
+      leaves it, so a wheel never reads its own rut as the soil ahead; a wheel whose
+      contact reaches past either end of the memory grid sets the slot's
+      ``SC_OFF_COURSE`` flag (its cells are clamped, so its soil would be wrong).
 
     Args:
         state: Body rows (hull first, then wheels): x, y, vx, vy, angle, angular velocity.
         wheel_track: Track (memory row) of each wheel.
         drive_torque: Drive torque per wheel [N m], forward positive.
-        wheel_state: Per wheel (updated in place): transient slip [-], rolling radius
-            [m], current cell, own deepest sinkage in it [m].
-        compaction: Deepest compaction per track and cell [m] (updated in place).
+        wheel_state: Per wheel (updated in place): the ``WS_*`` columns.
+        memory: Soil memory per track, field (``M_*``) and cell [m] (updated in place).
         cell_segment: Segment index of each cell.
         terrain_table: Packed terrain row per segment.
         tire: Packed tire row per wheel.
-        origin, cell_size: Memory grid [m].
-        dt: Substep [s].
-        relaxation_length, speed_floor, fade_speed: Model settings [m], [m/s], [m/s].
-        wheel_power: Engine power available to each wheel [W]; the drive torque is
-            capped at ``wheel_power / |spin|`` (0 = no cap).
+        scalars: The slot's ``SC_*`` row: grid origin and cell size [m], engine power per
+            wheel [W] (0 = no cap), off-course flag (written).
+        kp: Model settings (``K_*``): substep [s], relaxation length [m], slip speed floor
+            [m/s], fade speed [m/s], travel-direction length [m].
         out: Soil-tire outputs per wheel (``soil_tire.OUT_COLUMNS``); its entry angle is
             also read, from the previous substep, to place the entry point.
-        extra: Slip, spin, speed, horizontal force, net torque, hysteresis torque and
-            applied drive torque per wheel.
+        extra: The ``W_*`` columns per wheel.
         force: Per wheel: fx [N], fy [N], net forward torque [N m].
     """
-    n_cells = compaction.shape[1]
+    dt = kp[K_DT]
+    fade_speed = kp[K_FADE]
+    origin = scalars[SC_ORIGIN]
+    cell_size = scalars[SC_CELL]
+    wheel_power = scalars[SC_POWER]
+    n_cells = memory.shape[2]
+    off_course = False
     for w in range(wheel_track.shape[0]):
         row = state[w + 1]
         x = row[0]
         y = row[1]
         vx = row[2]
         spin = -row[5]
-        t = wheel_track[w]
+        comp = memory[wheel_track[w], M_COMPACTION]
+        dug = memory[wheel_track[w], M_EXCAVATION]
         ws = wheel_state[w]
         o = out[w]
         r = tire[w, st.R_RADIUS]
-        c = min(max(math.floor((x - origin) / cell_size), 0), n_cells - 1)
         # Entry point ahead of and behind the centre, at least one cell away.
         reach = max(r * math.sin(o[st.O_THETA1]), cell_size)
-        cf = min(max(math.floor((x + reach - origin) / cell_size), 0), n_cells - 1)
-        cb = min(max(math.floor((x - reach - origin) / cell_size), 0), n_cells - 1)
+        c_raw = math.floor((x - origin) / cell_size)
+        cf_raw = math.floor((x + reach - origin) / cell_size)
+        cb_raw = math.floor((x - reach - origin) / cell_size)
+        if not (cb_raw >= 0 and cf_raw <= n_cells - 1):  # also catches NaN positions
+            off_course = True
+        c = min(max(c_raw, 0), n_cells - 1)
+        cf = min(max(cf_raw, 0), n_cells - 1)
+        cb = min(max(cb_raw, 0), n_cells - 1)
+        # Direction of travel: follows sign(vx) over K_DIR_LENGTH of travel, held at rest.
+        d = ws[WS_DIR]
+        if vx != 0.0:
+            d += (math.copysign(1.0, vx) - d) * -math.expm1(-abs(vx) * dt / kp[K_DIR_LENGTH])
+            ws[WS_DIR] = d
+        wf = 0.5 * (1.0 + d)
         tf = terrain_table[cell_segment[cf]]
         tb = terrain_table[cell_segment[cb]]
-        s_front = st.surface_depth(compaction[t, cf], tf[st.T_N], tf[st.T_K], tf[st.T_K0], tf[st.T_AU])
-        s_back = st.surface_depth(compaction[t, cb], tb[st.T_N], tb[st.T_K], tb[st.T_K0], tb[st.T_AU])
-        wf = 0.5 * (1.0 + math.tanh(vx / fade_speed))
+        s_front = st.cell_surface(comp[cf], dug[cf], tf[st.T_N], tf[st.T_K], tf[st.T_K0], tf[st.T_AU])
+        s_back = st.cell_surface(comp[cb], dug[cb], tb[st.T_N], tb[st.T_K], tb[st.T_K0], tb[st.T_AU])
         s_entry = wf * s_front + (1.0 - wf) * s_back
-        prev_cell = int(ws[2])
+        base = wf * dug[cf] + (1.0 - wf) * dug[cb]  # top of the soil entering the contact
+        prev_cell = int(ws[WS_CELL])
         crossed = prev_cell >= 0 and prev_cell != c
-        if crossed and ws[3] > 0.0:
+        if crossed and ws[WS_DEPTH] > 0.0:
             lo = min(prev_cell, c + 1) if c < prev_cell else prev_cell
             hi = prev_cell if c < prev_cell else c - 1
             for k in range(lo, hi + 1):
-                if compaction[t, k] < ws[3]:
-                    compaction[t, k] = ws[3]
-        z_hist = max(compaction[t, c], ws[3])
+                if comp[k] < ws[WS_DEPTH]:
+                    comp[k] = ws[WS_DEPTH]
+                if dug[k] < ws[WS_SHIFT]:
+                    dug[k] = ws[WS_SHIFT]
         ter = terrain_table[cell_segment[c]]
-        ws[0] = st.relax_slip(ws[0], spin, vx, ws[1], dt, relaxation_length, speed_floor)
-        st.wheel_point(y + s_entry, s_entry, z_hist, ws[0], ter, tire[w], o)
-        ws[1] = o[st.O_RADIUS_EFF]
-        ws[2] = c
-        if o[st.O_MODE] > 0.0:
-            ws[3] = o[st.O_DEPTH] if crossed else max(ws[3], o[st.O_DEPTH])
+        reload = st.reload_increment(comp[c], dug[c], ter)
+        shift = max(dug[c] + reload, ws[WS_DIG])
+        z_hist = max(comp[c] + reload, ws[WS_DEPTH])
+        ws[WS_SLIP] = st.relax_slip(ws[WS_SLIP], spin, vx, ws[WS_RADIUS], dt, kp[K_RELAX], kp[K_FLOOR])
+        st.wheel_point(y + s_entry, s_entry, z_hist, ws[WS_SLIP], ter, tire[w], o, shift)
+        r_eff = o[st.O_RADIUS_EFF]
+        ws[WS_RADIUS] = r_eff
+        ws[WS_CELL] = c
+        contact = o[st.O_MODE] > 0.0
+        if contact:
+            ws[WS_DEPTH] = o[st.O_DEPTH] if crossed else max(ws[WS_DEPTH], o[st.O_DEPTH])
+            ws[WS_SHIFT] = shift if crossed else max(ws[WS_SHIFT], shift)
+        # Slip-sinkage: the slipping rim digs the soil under it (docs/model.md sec. 4).
+        kappa = ter[st.T_DIG]
+        if kappa > 0.0 or ws[WS_DIG] > base:
+            slip_speed = abs(spin * r_eff - vx) if contact else 0.0
+            ws[WS_DIG] = st.advance_dig(ws[WS_DIG], base, slip_speed, vx, st.contact_length(o, r), kappa, dt)
         fade_v = math.tanh(vx / fade_speed)
-        hyst = tire[w, st.R_HYSTERESIS] * o[st.O_LOAD] * r * math.tanh(spin * r / fade_speed)
-        fx = o[st.O_THRUST] - o[st.O_RESISTANCE] * fade_v
+        f_r = st.hysteresis_coefficient(o[st.O_DEFLECTION], tire[w])
+        hyst = f_r * o[st.O_LOAD] * r * math.tanh(spin * r / fade_speed)
+        fx = o[st.O_THRUST] - (o[st.O_RESISTANCE] + o[st.O_BULLDOZING]) * fade_v
         drive = drive_torque[w]
         if wheel_power > 0.0 and abs(drive * spin) > wheel_power:
             drive = math.copysign(wheel_power / abs(spin), drive)
+        top = scalars[SC_TOP_SPEED]
+        if top > 0.0 and drive * spin > 0.0:
+            # The gearing's top speed: the drive fades out over the last 5 % of rim speed.
+            drive *= min(max((1.0 - abs(spin) * r / top) * 20.0, 0.0), 1.0)
         net = drive - o[st.O_TORQUE] - hyst
         e = extra[w]
-        e[W_SLIP] = ws[0]
+        e[W_SLIP] = ws[WS_SLIP]
         e[W_SPIN] = spin
         e[W_SPEED] = vx
         e[W_FX] = fx
         e[W_NET_TORQUE] = net
         e[W_HYST_TORQUE] = hyst
         e[W_DRIVE] = drive
+        e[W_SLIP_UNLOADED] = st.unloaded_slip(ws[WS_SLIP], r_eff, r)
         force[w, 0] = fx
         # Carcass damping, faded in with the load so that touch-down meets no step.
         damp = tire[w, st.R_DAMPING] * min(1.0, o[st.O_LOAD] / tire[w, st.R_DAMPING_LOAD])
         force[w, 1] = o[st.O_LOAD] - damp * row[3]
         force[w, 2] = net
+    if off_course:
+        scalars[SC_OFF_COURSE] = 1.0
 
 
-# Columns of SimStorage.scalars.
-SC_ORIGIN, SC_CELL, SC_POWER, SC_ENERGY = range(4)
 
 
 class SimStorage:
@@ -226,12 +288,13 @@ class SimStorage:
         self.state = np.zeros((n, nb_, 7))
         self.suspension = np.zeros((n, N_WHEELS, SUSPENSION_COLUMNS))
         self.drive_torque = np.zeros((n, N_WHEELS))
-        self.wheel_state = np.zeros((n, N_WHEELS, 4))
-        self.compaction = np.zeros((n, 2, n_cells))
+        self.wheel_state = np.zeros((n, N_WHEELS, WHEEL_STATE))
+        #: Soil memory: [slot, track (left, right, belly strip), field (M_COMPACTION, M_EXCAVATION), cell] [m].
+        self.memory = np.zeros((n, MEMORY_TRACKS, MEMORY_FIELDS, n_cells))
         self.cell_segment = np.zeros((n, n_cells), dtype=np.int64)
         self.terrain_table = np.zeros((n, max_segments, st.TERRAIN_COLUMNS))
         self.tire_table = np.zeros((n, N_WHEELS, st.TIRE_COLUMNS))
-        self.scalars = np.zeros((n, 4))
+        self.scalars = np.zeros((n, SCALARS))
         self.out = np.zeros((n, N_WHEELS, st.OUT_COLUMNS))
         self.extra = np.zeros((n, N_WHEELS, WHEEL_EXTRA))
         self.force = np.zeros((n, N_WHEELS, 3))
@@ -245,6 +308,17 @@ class SimStorage:
         self.vehicles: list[Vehicle | None] = [None] * n
         self._c = c_functions()
         self._kernel_args: dict[SimulationParams, tuple[Any, ...]] = {}
+
+    @property
+    def compaction(self) -> FloatArray:
+        """Deepest compaction per slot, track and cell [m] (a view of :attr:`memory`)."""
+        return self.memory[:, :, M_COMPACTION]
+
+    @property
+    def excavation(self) -> FloatArray:
+        """Depth at which the soil starts per slot, track and cell [m]: soil dug out by
+        slipping wheels and plastic reloading increments (a view of :attr:`memory`)."""
+        return self.memory[:, :, M_EXCAVATION]
 
     def bind(self, slot: int, vehicle: Vehicle) -> None:
         """Make ``vehicle`` (built on this slot's I/O rows) the one slot ``slot`` steps."""
@@ -291,32 +365,42 @@ class SimStorage:
         return args
 
     def _build_kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
-        m = params.model
         return (self.raw_in, self.native_row, self.io_layout, self.state, self.suspension, self.wheel_track,
-                    self.drive_torque, self.wheel_state, self.compaction, self.cell_segment, self.terrain_table,
-                    self.tire_table, self.scalars, params.physics_dt, m.relaxation_length, m.slip_speed_floor,
-                    m.resistance_fade_speed, self.out, self.extra, self.force, self.raw_out)
+                self.drive_torque, self.wheel_state, self.memory, self.cell_segment, self.terrain_table,
+                self.tire_table, self.scalars, kernel_params(params), self.out, self.extra, self.force,
+                self.raw_out)
+
+
+def kernel_params(params: SimulationParams) -> FloatArray:
+    """The model-settings vector (``K_*`` entries) of the kernels for ``params``."""
+    m = params.model
+    kp = np.zeros(KERNEL_PARAMS)
+    kp[K_DT] = params.physics_dt
+    kp[K_RELAX] = m.relaxation_length
+    kp[K_FLOOR] = m.slip_speed_floor
+    kp[K_FADE] = m.resistance_fade_speed
+    kp[K_DIR_LENGTH] = m.travel_direction_length
+    return kp
 
 
 @nb.njit(cache=True, nogil=True)
 def substep_kernel(slots: npt.NDArray[np.int64], raw_in: FloatArray, native_row: npt.NDArray[np.int64],
                    io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
                    wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
-                   compaction: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
-                   tire: FloatArray, scalars: FloatArray, dt: float, relaxation_length: float, speed_floor: float,
-                   fade_speed: float, out: FloatArray, extra: FloatArray, force: FloatArray,
-                   raw_out: FloatArray) -> None:
+                   memory: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
+                   tire: FloatArray, scalars: FloatArray, kp: FloatArray, out: FloatArray, extra: FloatArray,
+                   force: FloatArray, raw_out: FloatArray) -> None:
     """One physics substep of the simulations in ``slots``, between pymunk's read and write.
 
     For each slot: unpack the body states read from pymunk, evaluate every wheel's
     soil contact and update the soil memory (:func:`wheel_soil_step`), evaluate the
-    suspension spring-dampers, and pack the body forces and torques for pymunk
-    (native body order); accumulate the drive energy.
+    suspension spring-dampers and the hull's belly contact, and pack the body forces
+    and torques for pymunk (native body order); accumulate the drive energy.
     """
     for j in range(slots.shape[0]):
         _substep_slot(slots[j], raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
-                      wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
-                      speed_floor, fade_speed, out, extra, force, raw_out)
+                      wheel_state, memory, cell_segment, terrain_table, tire, scalars, kp, out, extra, force,
+                      raw_out)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -325,10 +409,9 @@ def advance_kernel(slots: npt.NDArray[np.int64], n_substeps: int, each: Any, ste
                    c_io32: npt.NDArray[np.int32], count: npt.NDArray[np.int64], raw_in: FloatArray,
                    native_row: npt.NDArray[np.int64], io_layout: npt.NDArray[np.int64], state: FloatArray,
                    suspension: FloatArray, wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray,
-                   wheel_state: FloatArray, compaction: FloatArray, cell_segment: npt.NDArray[np.int64],
-                   terrain_table: FloatArray, tire: FloatArray, scalars: FloatArray, dt: float,
-                   relaxation_length: float, speed_floor: float, fade_speed: float, out: FloatArray,
-                   extra: FloatArray, force: FloatArray, raw_out: FloatArray) -> None:
+                   wheel_state: FloatArray, memory: FloatArray, cell_segment: npt.NDArray[np.int64],
+                   terrain_table: FloatArray, tire: FloatArray, scalars: FloatArray, kp: FloatArray,
+                   out: FloatArray, extra: FloatArray, force: FloatArray, raw_out: FloatArray) -> None:
     """``n_substeps`` whole physics substeps of every slot, pymunk included, in compiled code.
 
     Per slot and substep: pymunk's batch read (``cpSpaceEachBody`` with the read
@@ -338,6 +421,7 @@ def advance_kernel(slots: npt.NDArray[np.int64], n_substeps: int, each: Any, ste
     (:meth:`~softsoil_env.vehicle.Vehicle.bind_c_io`) at ``c_io_base``.
     """
     words = c_io32.shape[1] // 2
+    dt = kp[K_DT]
     for j in range(slots.shape[0]):
         e = slots[j]
         space = space_ptr[e]
@@ -348,8 +432,8 @@ def advance_kernel(slots: npt.NDArray[np.int64], n_substeps: int, each: Any, ste
             c_io32[e, C_READ_NUM] = 0
             each(space, get_iterator, read_data)
             _substep_slot(e, raw_in, native_row, io_layout, state, suspension, wheel_track, drive_torque,
-                          wheel_state, compaction, cell_segment, terrain_table, tire, scalars, dt, relaxation_length,
-                          speed_floor, fade_speed, out, extra, force, raw_out)
+                          wheel_state, memory, cell_segment, terrain_table, tire, scalars, kp, out, extra, force,
+                          raw_out)
             c_io32[e, C_WRITE_NUM] = 0
             each(space, set_iterator, write_data)
             step(space, dt)
@@ -360,18 +444,73 @@ def advance_kernel(slots: npt.NDArray[np.int64], n_substeps: int, each: Any, ste
 
 
 @nb.njit(cache=True, nogil=True)
+def belly_contact(hull: FloatArray, sc: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
+                  strip: FloatArray, fade_speed: float) -> tuple[float, float, float, float]:
+    """Soil force on the hull's belly: ``(fx [N], fy [N], torque about the CG [N m], load [N])``.
+
+    The belly, a flat strip between the wheel tracks (``SC_BELLY_*``: height and ends
+    in the hull frame, width), meets the undisturbed soil between the ruts at the
+    original surface. At :data:`N_BELLY` points along it the soil law is the wheels'
+    (``docs/model.md`` sec. 8): Bekker's pressure for a plate of the belly's width,
+    ``p = (k_c / b_h + k_phi) z^n`` on fresh soil, and Wong's stiff unloading and
+    reloading line below the deepest the belly has pressed it, kept per cell in the
+    belly's own strip of the soil memory (``strip[M_COMPACTION]``), so that the hull
+    does not bounce on the soil; a damping fades in over the first centimetre. The drag
+    is the soil's shear strength on the contact, ``N tan(phi) + c A`` (the adhesion
+    growing with the same fade), against the sliding, faded in over the fade speed so
+    that it never pushes a hull at rest.
+    """
+    width = sc[SC_BELLY_W]
+    if width <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    hx, hy, hvx, hvy, ang, om = hull[0], hull[1], hull[2], hull[3], hull[4], hull[5]
+    ca = math.cos(ang)
+    sa = math.sin(ang)
+    x0, x1, yb = sc[SC_BELLY_X0], sc[SC_BELLY_X1], sc[SC_BELLY_Y]
+    piece = (x1 - x0) / N_BELLY
+    area = width * piece
+    origin, cell_size = sc[SC_ORIGIN], sc[SC_CELL]
+    pressed = strip[M_COMPACTION]
+    n_cells = pressed.shape[0]
+    fx = 0.0
+    fy = 0.0
+    tq = 0.0
+    load = 0.0
+    for k in range(N_BELLY):
+        u = x0 + (k + 0.5) * piece
+        rx = ca * u - sa * yb
+        ry = sa * u + ca * yb
+        z = -(hy + ry)
+        if not (z > 0.0):
+            continue
+        cell = min(max(math.floor((hx + rx - origin) / cell_size), 0), n_cells - 1)
+        ter = terrain_table[cell_segment[cell]]
+        p = st.soil_pressure(z, pressed[cell], ter[st.T_N], ter[st.T_K_BELLY], ter[st.T_K0], ter[st.T_AU])
+        if z > pressed[cell]:
+            pressed[cell] = z
+        vpx = hvx - om * ry
+        vpy = hvy + om * rx
+        wz = min(1.0, z / 0.01)
+        fn = max(p * area - sc[SC_BELLY_DAMP] * area * wz * vpy, 0.0)
+        ft = -math.tanh(vpx / fade_speed) * (fn * ter[st.T_TAN_PHI] + ter[st.T_COHESION] * area * wz)
+        fx += ft
+        fy += fn
+        tq += rx * fn - ry * ft
+        load += fn
+    return fx, fy, tq, load
+
+
+@nb.njit(cache=True, nogil=True)
 def _substep_slot(e: int, raw_in: FloatArray, native_row: npt.NDArray[np.int64],
-                   io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
-                   wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
-                   compaction: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
-                   tire: FloatArray, scalars: FloatArray, dt: float, relaxation_length: float, speed_floor: float,
-                   fade_speed: float, out: FloatArray, extra: FloatArray, force: FloatArray,
-                   raw_out: FloatArray) -> None:
+                  io_layout: npt.NDArray[np.int64], state: FloatArray, suspension: FloatArray,
+                  wheel_track: npt.NDArray[np.int64], drive_torque: FloatArray, wheel_state: FloatArray,
+                  memory: FloatArray, cell_segment: npt.NDArray[np.int64], terrain_table: FloatArray,
+                  tire: FloatArray, scalars: FloatArray, kp: FloatArray, out: FloatArray, extra: FloatArray,
+                  force: FloatArray, raw_out: FloatArray) -> None:
     _unpack_state(raw_in[e], native_row[e], io_layout[e], state[e])
     sc = scalars[e]
-    wheel_soil_step(state[e], wheel_track, drive_torque[e], wheel_state[e], compaction[e], cell_segment[e],
-                    terrain_table[e], tire[e], sc[SC_ORIGIN], sc[SC_CELL], dt, relaxation_length, speed_floor,
-                    fade_speed, sc[SC_POWER], out[e], extra[e], force[e])
+    wheel_soil_step(state[e], wheel_track, drive_torque[e], wheel_state[e], memory[e], cell_segment[e],
+                    terrain_table[e], tire[e], sc, kp, out[e], extra[e], force[e])
     lay = io_layout[e]
     stride = lay[IO_OUT_STRIDE]
     fo = lay[IO_FORCE]
@@ -379,9 +518,10 @@ def _substep_slot(e: int, raw_in: FloatArray, native_row: npt.NDArray[np.int64],
     ro = raw_out[e]
     nr = native_row[e]
     hull = state[e, 0]
-    hfx = 0.0
-    hfy = 0.0
-    htq = 0.0
+    hfx, hfy, htq, belly_load = belly_contact(hull, sc, cell_segment[e], terrain_table[e], memory[e, BELLY_STRIP],
+                                              kp[K_FADE])
+    sc[SC_BELLY_LOAD] = belly_load
+    hfx -= sc[SC_DRAG] * hull[2] * abs(hull[2])  # aerodynamic drag (Wong ch. 3), still air
     energy = 0.0
     for w in range(N_WHEELS):
         susp = suspension[e, w]
@@ -402,7 +542,30 @@ def _substep_slot(e: int, raw_in: FloatArray, native_row: npt.NDArray[np.int64],
     ro[k + fo] = hfx
     ro[k + fo + 1] = hfy
     ro[k + to] = htq
-    sc[SC_ENERGY] += energy * dt
+    sc[SC_ENERGY] += energy * kp[K_DT]
+
+
+#: Drive power per wheel [W] below which the tractive efficiency reads 0 (unpowered).
+POWER_FLOOR = 1.0
+
+
+def tractive_efficiency(extra: FloatArray) -> FloatArray:
+    """Tractive efficiency per wheel, ``DP V / (T w)`` [-], from the ``W_*`` columns (any leading shape).
+
+    DP is the wheel's net horizontal soil force, V its speed, ``T w`` the drive power;
+    0 where the drive power is below :data:`POWER_FLOOR` (coasting or braking).
+    """
+    power = extra[..., W_DRIVE] * extra[..., W_SPIN]
+    useful = extra[..., W_FX] * extra[..., W_SPEED]
+    return np.where(power > POWER_FLOOR, useful / np.maximum(power, POWER_FLOOR), 0.0)
+
+
+def vehicle_tractive_efficiency(extra: FloatArray) -> float | FloatArray:
+    """Tractive efficiency of a vehicle, ``sum DP V / sum T w`` over its wheels [-] (0 when unpowered)."""
+    power = np.sum(extra[..., W_DRIVE] * extra[..., W_SPIN], axis=-1)
+    useful = np.sum(extra[..., W_FX] * extra[..., W_SPEED], axis=-1)
+    te = np.where(power > POWER_FLOOR, useful / np.maximum(power, POWER_FLOOR), 0.0)
+    return float(te) if np.ndim(te) == 0 else te
 
 
 def _static_wheel_heights(sim: Simulation) -> npt.NDArray[np.float64]:
@@ -476,12 +639,12 @@ class Simulation:
         self._slots = np.array([slot], dtype=np.int64)
         i = slot
         self.terrain_table = storage.terrain_table[i, :n_seg]
-        self.terrain_table[:] = course.terrain_table(tire.width, m)
+        self.terrain_table[:] = course.terrain_table(tire.width, m, belly_width=vehicle.belly_width)
         storage.cell_segment[i] = course.cell_segment
         self.tire_table = storage.tire_table[i]
-        self.tire_table[:] = st.pack_tire(tire, p_i)
+        self.tire_table[:] = st.pack_tire(tire, p_i, m)
         self.wheel_track = storage.wheel_track
-        self.memory = TrackMemory(course, n_tracks=2, compaction=storage.compaction[i])
+        self.memory = TrackMemory(course, n_tracks=MEMORY_TRACKS, memory=storage.memory[i])
         self.out = storage.out[i]
         self.extra = storage.extra[i]
         self.force = storage.force[i]
@@ -491,6 +654,14 @@ class Simulation:
         self._scalars[SC_ORIGIN] = course.origin
         self._scalars[SC_CELL] = course.cell_size
         self._scalars[SC_POWER] = vehicle.engine_power / N_WHEELS
+        belly = vehicle.belly_geometry()
+        self._scalars[SC_BELLY_Y] = belly[0]
+        self._scalars[SC_BELLY_X0] = belly[1]
+        self._scalars[SC_BELLY_X1] = belly[2]
+        self._scalars[SC_BELLY_W] = vehicle.belly_width if m.hull_contact else 0.0
+        self._scalars[SC_BELLY_DAMP] = vehicle.belly_damping
+        self._scalars[SC_TOP_SPEED] = vehicle.top_speed
+        self._scalars[SC_DRAG] = 0.5 * AIR_DENSITY * vehicle.drag_area
         self.vehicle: Vehicle
         self.reset()
 
@@ -531,10 +702,12 @@ class Simulation:
         s.bind(i, self.vehicle)
         s.state[i] = self.vehicle.state
         self.vehicle.state = s.state[i]
-        # slip [-], rolling radius [m], current cell, own deepest sinkage there [m]
         self.wheel_state[:] = 0.0
-        self.wheel_state[:, 1] = self.vehicle_params.tire.radius
-        self.wheel_state[:, 2] = -1
+        self.wheel_state[:, WS_RADIUS] = self.vehicle_params.tire.radius
+        self.wheel_state[:, WS_CELL] = -1
+        self.wheel_state[:, WS_DIR] = 1.0  # placed facing forward: the soil ahead is the soil met
+        self._scalars[SC_OFF_COURSE] = 0.0
+        self._scalars[SC_BELLY_LOAD] = 0.0
         self.out[:] = 0.0
         self.extra[:] = 0.0
         self.drive_torque[:] = 0.0
@@ -550,8 +723,10 @@ class Simulation:
 
     def set_speed(self, speed: float) -> None:
         """Give every body forward speed ``speed`` [m/s], wheels free rolling (zero slip)."""
-        self.vehicle.set_speed(speed, self.wheel_state[:, 1])
-        self.wheel_state[:, 0] = 0.0
+        self.vehicle.set_speed(speed, self.wheel_state[:, WS_RADIUS])
+        self.wheel_state[:, WS_SLIP] = 0.0
+        if speed != 0.0:
+            self.wheel_state[:, WS_DIR] = math.copysign(1.0, speed)
 
     def _place_on_soil(self) -> None:
         """Put each wheel at its static height on virgin soil and the hull on a line fitted to them.
@@ -582,11 +757,13 @@ class Simulation:
         v.write_state(state)
         # One evaluation in place records each wheel's static sinkage as its own history.
         for w in range(N_WHEELS):
-            self.wheel_state[w, 2] = self.course.cell_index(float(state[w + 1, 0]))
+            self.wheel_state[w, WS_CELL] = self.course.cell_index(float(state[w + 1, 0]))
         v.fetch()
         substep_kernel(self._slots, *self._kernel_args)
-        self.wheel_state[:, 3] = self.out[:, st.O_DEPTH]
-        self.wheel_state[:, 0] = 0.0
+        self.wheel_state[:, WS_DEPTH] = self.out[:, st.O_DEPTH]
+        self.wheel_state[:, WS_SLIP] = 0.0
+        self.wheel_state[:, WS_DIG] = 0.0
+        self.wheel_state[:, WS_SHIFT] = 0.0
 
     def substep(self) -> None:
         """One physics substep with the current :attr:`drive_torque`."""
@@ -686,6 +863,47 @@ class Simulation:
     def effective_torque(self) -> FloatArray:
         """Soil torque T_e per wheel [N m] (the paper's eq. 5)."""
         return self.out[:, st.O_TORQUE]
+
+    @property
+    def wheel_slip_unloaded(self) -> FloatArray:
+        """Slip per wheel against the unloaded radius, ``1 - V / (w r)`` [-]."""
+        return self.extra[:, W_SLIP_UNLOADED]
+
+    @property
+    def bulldozing_force(self) -> FloatArray:
+        """Bulldozing resistance per wheel [N]."""
+        return self.out[:, st.O_BULLDOZING]
+
+    @property
+    def motion_resistance(self) -> FloatArray:
+        """Soil motion resistance per wheel [N]: compaction (eq. 2) plus bulldozing."""
+        return self.out[:, st.O_RESISTANCE] + self.out[:, st.O_BULLDOZING]
+
+    @property
+    def wheel_horizontal_force(self) -> FloatArray:
+        """Net horizontal soil force on each wheel [N] (thrust less the motion resistance,
+        faded in with speed): the drawbar pull the wheel delivers."""
+        return self.extra[:, W_FX]
+
+    @property
+    def tractive_efficiency(self) -> FloatArray:
+        """Tractive efficiency per wheel, ``DP V / (T w)`` [-] (0 where the drive power is not positive)."""
+        return tractive_efficiency(self.extra)
+
+    @property
+    def vehicle_tractive_efficiency(self) -> float:
+        """Tractive efficiency of the vehicle, ``sum DP V / sum T w`` over the wheels [-] (0 unpowered)."""
+        return float(vehicle_tractive_efficiency(self.extra))
+
+    @property
+    def belly_load(self) -> float:
+        """Vertical soil force on the hull's belly [N] (high-centred when it carries the weight)."""
+        return float(self._scalars[SC_BELLY_LOAD])
+
+    @property
+    def off_course(self) -> bool:
+        """A wheel's contact reached past an end of the soil memory (the course and its lead-in)."""
+        return bool(self._scalars[SC_OFF_COURSE] > 0.0)
 
     @property
     def wheel_mode(self) -> npt.NDArray[np.int64]:

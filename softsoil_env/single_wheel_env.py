@@ -15,7 +15,23 @@ from gymnasium import spaces
 from . import config
 from . import soil_tire as st
 from .params import G, ParameterError, value_range
-from .simulation import W_DRIVE, W_SLIP, W_SPIN, WHEEL_EXTRA, SimulationParams, wheel_soil_step
+from .simulation import (
+    SC_CELL,
+    SC_OFF_COURSE,
+    SC_ORIGIN,
+    SCALARS,
+    W_DRIVE,
+    W_SLIP,
+    W_SPIN,
+    WHEEL_EXTRA,
+    WHEEL_STATE,
+    WS_CELL,
+    WS_DIR,
+    WS_RADIUS,
+    SimulationParams,
+    kernel_params,
+    wheel_soil_step,
+)
 from .task import RewardParams, is_immobilised, reward_terms, stuck_window
 from .terrain import Course, TrackMemory
 
@@ -62,10 +78,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ## Episode End
 
-    Terminated at the end of the track (``reached_goal``) or when immobilised
+    Terminated at the end of the track (``reached_goal``), when immobilised
     (``immobilised``: less than ``stuck_distance`` in ``stuck_time`` s after
-    ``stuck_min_time`` s, or sunk past ``stuck_depth`` of the radius); truncated at
-    ``time_limit`` s.
+    ``stuck_min_time`` s, or sunk past ``stuck_depth`` of the radius) or on leaving the
+    soil memory backwards (``left_course``, more than 10 m behind the start); truncated
+    at ``time_limit`` s.
 
     ## Arguments
 
@@ -100,8 +117,8 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.terrain = config.load_terrain(terrain)
         self.tire = config.load_tire()
         p_i = self.tire.inflation_for(self.terrain.name) if inflation_kpa is None else float(inflation_kpa) * 1e3
-        self.tire_row = st.pack_tire(self.tire, p_i)[None, :]
         self.params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz, settle_time=settle_time)
+        self.tire_row = st.pack_tire(self.tire, p_i, self.params.model)[None, :]
         self.reward_params = RewardParams(slip_threshold=slip_threshold, slip_weight=slip_weight,
                                           energy_weight=energy_weight)
         self.max_torque = float(max_torque)
@@ -109,7 +126,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.wheel_mass = float(wheel_mass)
         self.wheel_spin_inertia = float(wheel_spin_inertia)
         self.course = Course.uniform(self.terrain, track_length)
-        self.terrain_table = self.course.terrain_table(self.tire.width)
+        self.terrain_table = self.course.terrain_table(self.tire.width, self.params.model)
+        self._kp = kernel_params(self.params)
+        self._scalars = np.zeros(SCALARS)
+        self._scalars[SC_ORIGIN] = self.course.origin
+        self._scalars[SC_CELL] = self.course.cell_size
         self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
         self._obs_box = spaces.Box(np.array([o[1] for o in _OBS], np.float32),
                                             np.array([o[2] for o in _OBS], np.float32), (len(_OBS),), np.float32)
@@ -130,7 +151,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         space.add(carriage, wheel, groove, spring)
         self._space, self._carriage, self._wheel = space, carriage, wheel
         self.memory = TrackMemory(self.course, n_tracks=1)
-        self.wheel_state = np.array([[0.0, r, -1.0, 0.0]])
+        self.wheel_state = np.zeros((1, WHEEL_STATE))
+        self.wheel_state[0, WS_RADIUS] = r
+        self.wheel_state[0, WS_CELL] = -1.0
+        self.wheel_state[0, WS_DIR] = 1.0
+        self._scalars[2:] = 0.0  # no engine cap, flags and belly cleared
         self.out = np.zeros((1, st.OUT_COLUMNS))
         self.extra = np.zeros((1, WHEEL_EXTRA))
         self.force = np.zeros((1, 3))
@@ -145,11 +170,9 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         for i, b in enumerate((c, w)):
             s[i] = (b.position.x, b.position.y, b.velocity.x, b.velocity.y, b.angle, b.angular_velocity)
         p = self.params
-        m = p.model
-        wheel_soil_step(s, np.zeros(1, np.int64), np.array([torque]), self.wheel_state, self.memory.compaction,
-                        self.course.cell_segment, self.terrain_table, self.tire_row, self.course.origin,
-                        self.course.cell_size, p.physics_dt, m.relaxation_length, m.slip_speed_floor,
-                        m.resistance_fade_speed, 0.0, self.out, self.extra, self.force)
+        wheel_soil_step(s, np.zeros(1, np.int64), np.array([torque]), self.wheel_state, self.memory.memory,
+                        self.course.cell_segment, self.terrain_table, self.tire_row, self._scalars, self._kp,
+                        self.out, self.extra, self.force)
         fx, fy, tq = self.force[0]
         w.apply_force_at_world_point((fx, fy), w.position)
         w.torque = -tq
@@ -160,7 +183,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     def _obs(self) -> npt.NDArray[np.float32]:
         o, e = self.out[0], self.extra[0]
-        v = np.array([e[W_SLIP], o[st.O_SINKAGE], e[W_SPIN] * self.wheel_state[0, 1], o[st.O_DEFLECTION],
+        v = np.array([e[W_SLIP], o[st.O_SINKAGE], e[W_SPIN] * self.wheel_state[0, WS_RADIUS], o[st.O_DEFLECTION],
                       o[st.O_LOAD] / self.load, self._carriage.velocity.x], np.float32)
         return np.clip(v, self._obs_box.low, self._obs_box.high)
 
@@ -185,7 +208,9 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self._history: deque[float] = deque([self._wheel.position.x],
                                             maxlen=stuck_window(self.reward_params, self.params.control_dt) + 1)
         terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
-        return self._obs(), self._info(terms, False, False)
+        info = self._info(terms, False, False)
+        info["left_course"] = False
+        return self._obs(), info
 
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if self._space is None:
@@ -204,9 +229,12 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         reached = x >= self.course.end
         stuck = is_immobilised(rp, self._history, self.params.control_dt, self.time, self.out[0, st.O_DEPTH],
                                self.tire.radius)
-        terminated = bool(reached or stuck)
+        left = bool(self._scalars[SC_OFF_COURSE] > 0.0)
+        terminated = bool(reached or stuck or left)
         truncated = bool(not terminated and self.time >= self.time_limit - 1e-9)
-        return self._obs(), float(sum(terms.values())), terminated, truncated, self._info(terms, reached, stuck)
+        info = self._info(terms, reached, stuck)
+        info["left_course"] = left
+        return self._obs(), float(sum(terms.values())), terminated, truncated, info
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array":

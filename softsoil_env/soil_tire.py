@@ -38,16 +38,18 @@ from .params import ModelParams, TerrainParams, TireParams
 FloatArray = npt.NDArray[np.float64]
 
 # Column layout of the packed terrain table (one row per wheel), SI units.
-T_N, T_K, T_COHESION, T_TAN_PHI, T_SHEAR_K, T_K0, T_AU = range(7)
-TERRAIN_COLUMNS = 7
+(T_N, T_K, T_COHESION, T_TAN_PHI, T_SHEAR_K, T_K0, T_AU, T_DIG, T_BULL_C, T_BULL_G, T_RELOAD_LOSS,
+ T_K_BELLY) = range(12)
+TERRAIN_COLUMNS = 12
 # Column layout of the packed tire table (one row per wheel), SI units.
-R_RADIUS, R_WIDTH, R_INFLATION, R_CARCASS0, R_CARCASS_K, R_HYSTERESIS, R_DAMPING, R_DAMPING_LOAD = range(8)
-TIRE_COLUMNS = 8
+(R_RADIUS, R_WIDTH, R_INFLATION, R_CARCASS0, R_CARCASS_K, R_HYSTERESIS, R_DAMPING, R_DAMPING_LOAD, R_SECTION,
+ R_RIM_STOP, R_RIM_K, R_HYST_SHARE, R_HYST_REF, R_ARC) = range(14)
+TIRE_COLUMNS = 14
 
 # Column layout of the output table.
 (O_LOAD, O_RESISTANCE, O_THRUST, O_DRAWBAR, O_TORQUE, O_SINKAGE, O_DEFLECTION, O_DEPTH,
- O_RUT, O_THETA1, O_THETA2, O_THETAC, O_PEAK_PRESSURE, O_MODE, O_RADIUS_EFF) = range(15)
-OUT_COLUMNS = 15
+ O_RUT, O_THETA1, O_THETA2, O_THETAC, O_PEAK_PRESSURE, O_MODE, O_RADIUS_EFF, O_BULLDOZING, O_SHIFT) = range(17)
+OUT_COLUMNS = 17
 
 MODE_NONE, MODE_RIGID, MODE_ELASTIC = 0, 1, 2
 MODE_NAMES = {MODE_NONE: "airborne", MODE_RIGID: "rigid", MODE_ELASTIC: "elastic"}
@@ -55,13 +57,50 @@ MODE_NAMES = {MODE_NONE: "airborne", MODE_RIGID: "rigid", MODE_ELASTIC: "elastic
 _SERIES = 0.1  # below this argument the cancellation-prone helpers use their Taylor series
 
 
-def pack_terrain(terrain: TerrainParams, tire_width: float, model: ModelParams | None = None) -> FloatArray:
+def bearing_capacity_factors(friction_angle: float) -> tuple[float, float, float]:
+    """Terzaghi's bearing capacity factors ``(N_c, N_q, N_gamma)`` [-] for an angle phi [rad].
+
+    ``N_q = exp(2 (3 pi / 4 - phi / 2) tan phi) / (2 cos^2(pi / 4 + phi / 2))`` and
+    ``N_c = (N_q - 1) / tan phi`` (Terzaghi 1943, general shear; ``N_c -> 3 pi / 2 + 1``
+    as phi -> 0); ``N_gamma = 1.5 (N_q - 1) tan phi``, Brinch Hansen's closed form in
+    place of Terzaghi's tabulated values (within about 15 % of them for 20-35 deg).
+    """
+    t = math.tan(friction_angle)
+    n_q = math.exp(2.0 * (0.75 * math.pi - 0.5 * friction_angle) * t) / (
+        2.0 * math.cos(0.25 * math.pi + 0.5 * friction_angle) ** 2)
+    n_c = (n_q - 1.0) / t if t > 1e-9 else 1.5 * math.pi + 1.0
+    n_g = 1.5 * (n_q - 1.0) * t
+    return n_c, n_q, n_g
+
+
+def bulldozing_coefficients(terrain: TerrainParams) -> tuple[float, float]:
+    """Coefficients ``(C [Pa], G [N/m^3])`` of the bulldozing resistance ``R_b = b (C z + G z^2)``.
+
+    Bekker's bulldozing resistance as given by Wong (Theory of Ground Vehicles, ch. 2):
+    ``R_b = b (0.67 c z K_pc + 0.5 gamma z^2 K_pgamma)`` with the passive earth-pressure
+    coefficients ``K_pc = (N_c - tan phi) cos^2 phi`` and
+    ``K_pgamma = (2 N_gamma / tan phi + 1) cos^2 phi`` (:func:`bearing_capacity_factors`).
+    """
+    phi = terrain.friction_angle
+    t = math.tan(phi)
+    n_c, n_q, _ = bearing_capacity_factors(phi)
+    cos2 = math.cos(phi) ** 2
+    k_pc = (n_c - t) * cos2
+    k_pg = (3.0 * (n_q - 1.0) + 1.0) * cos2  # 2 N_gamma / tan phi = 3 (N_q - 1): finite at phi = 0
+    return 0.67 * terrain.cohesion * k_pc, 0.5 * terrain.unit_weight * k_pg
+
+
+def pack_terrain(terrain: TerrainParams, tire_width: float, model: ModelParams | None = None,
+                 belly_width: float | None = None) -> FloatArray:
     """Pack one terrain into a row of the kernel's terrain table.
 
     Args:
         terrain: Soil parameters.
         tire_width: Tire width b [m], which enters Bekker's ``k = k_c / b + k_phi``.
-        model: Calibration factors (``stiffness_scale`` multiplies k and k_u).
+        model: Calibration factors (``stiffness_scale`` multiplies k and k_u) and the
+            switches of the model's extensions (a term that is off is packed as zero).
+        belly_width: Width of the hull's belly [m], for its own Bekker modulus
+            (default: the tire width).
 
     Returns:
         A float64 array of length :data:`TERRAIN_COLUMNS`.
@@ -75,16 +114,26 @@ def pack_terrain(terrain: TerrainParams, tire_width: float, model: ModelParams |
     row[T_SHEAR_K] = terrain.shear_modulus
     row[T_K0] = terrain.k_0 * m.stiffness_scale
     row[T_AU] = terrain.A_u * m.stiffness_scale
+    row[T_DIG] = terrain.slip_sinkage if m.slip_sinkage else 0.0
+    bull_c, bull_g = bulldozing_coefficients(terrain) if m.bulldozing else (0.0, 0.0)
+    row[T_BULL_C] = bull_c
+    row[T_BULL_G] = bull_g
+    row[T_RELOAD_LOSS] = terrain.reload_loss if m.reload_hysteresis else 0.0
+    row[T_K_BELLY] = terrain.sinkage_modulus(tire_width if belly_width is None else belly_width) * m.stiffness_scale
     return row
 
 
-def pack_tire(tire: TireParams, inflation_pressure: float | None = None) -> FloatArray:
+def pack_tire(tire: TireParams, inflation_pressure: float | None = None, model: ModelParams | None = None
+              ) -> FloatArray:
     """Pack a tire into a row of the kernel's tire table.
 
     Args:
         tire: Tire parameters.
         inflation_pressure: Override of the inflation pressure [Pa]; default the tire's.
+        model: Switches of the model's extensions (rim stop, deflection-dependent
+            hysteresis, entry-arc kinematics); default all on.
     """
+    m = model or ModelParams()
     row = np.empty(TIRE_COLUMNS)
     row[R_RADIUS] = tire.radius
     row[R_WIDTH] = tire.width
@@ -94,6 +143,12 @@ def pack_tire(tire: TireParams, inflation_pressure: float | None = None) -> Floa
     row[R_HYSTERESIS] = tire.rolling_resistance_coefficient
     row[R_DAMPING] = tire.radial_damping
     row[R_DAMPING_LOAD] = tire.radial_damping_load
+    row[R_SECTION] = tire.section_height if m.rim_stop else tire.radius
+    row[R_RIM_STOP] = tire.rim_stop_deflection if m.rim_stop else tire.radius
+    row[R_RIM_K] = tire.rim_stop_stiffness if m.rim_stop else 0.0
+    row[R_HYST_SHARE] = tire.hysteresis_deflection_share if m.deflection_hysteresis else 0.0
+    row[R_HYST_REF] = tire.road_deflection(tire.hysteresis_reference_load, tire.hysteresis_reference_inflation)
+    row[R_ARC] = 1.0 if m.arc_kinematics else 0.0
     return row
 
 
@@ -241,18 +296,59 @@ def _angle_from_depth(depth: float, r: float) -> float:
 
 
 @nb.njit(cache=True)
+def cell_surface(z_u: float, shift: float, n: float, k: float, k_0: float, a_u: float) -> float:
+    """Depth [m] of the surface of soil whose law starts at ``shift`` and was compacted to ``z_u``.
+
+    ``shift`` is the depth of the top of the remaining soil column below the original
+    surface (soil dug out by slipping wheels and plastic reloading increments, see
+    :func:`reload_increment`); below it the soil behaves as :func:`surface_depth`.
+    """
+    return shift + surface_depth(z_u - shift, n, k, k_0, a_u)
+
+
+@nb.njit(cache=True)
+def reload_increment(z_u: float, shift: float, terrain: FloatArray) -> float:
+    """Plastic sinkage [m] of one more reloading pass over soil compacted to ``z_u`` [m].
+
+    The share ``reload_loss`` of the elastic rebound ``p_u / k_u`` that reloading does
+    not recover (Wong's repetitive loading: the reloading line reaches the previous
+    pressure ``p_u`` only below ``z_u``, and each cycle leaves a sinkage increment);
+    0 on virgin soil.
+    """
+    z = z_u - shift
+    loss = terrain[T_RELOAD_LOSS]
+    if not (z > 0.0) or loss <= 0.0:
+        return 0.0
+    n, k = terrain[T_N], terrain[T_K]
+    k_u = reload_stiffness(z, n, k, terrain[T_K0], terrain[T_AU])
+    return loss * _virgin_pressure(z, n, k) / k_u
+
+
+@nb.njit(cache=True, inline="always")
+def _half_minus_g(a: float) -> float:
+    """``a / 2 - (a sin a + cos a - 1) / a`` (half the ramp's span minus :func:`_g_ramp`), stable at small a."""
+    if a < _SERIES:
+        a2 = a * a
+        return a * a2 * (1.0 / 8.0 - a2 * (1.0 / 144.0 - a2 / 5760.0))
+    return 0.5 * a - (a * math.sin(a) + math.cos(a) - 1.0) / a
+
+
+@nb.njit(cache=True)
 def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray, tire: FloatArray,
-                out: FloatArray) -> None:
+                out: FloatArray, shift: float = 0.0) -> None:
     """Evaluate one wheel; write the :data:`OUT_COLUMNS` results into ``out``.
 
     Args:
         h: Height of the wheel centre above the soil surface ahead of it [m].
         s: Depth of that surface below the original surface [m] (rut of wheels ahead).
         z_u: Deepest past compaction of the soil under the wheel [m].
-        slip: Longitudinal slip i [-], positive when driving (clipped to [-1, 1]).
+        slip: Longitudinal slip i [-] against the effective radius, positive when
+            driving (clipped to [-1, 1]).
         terrain: Packed terrain row.
         tire: Packed tire row.
         out: Output row.
+        shift: Depth [m] below the original surface at which the soil under the wheel
+            starts (:func:`cell_surface`): soil dug out by slip and plastic reloading.
     """
     for c in range(OUT_COLUMNS):
         out[c] = 0.0
@@ -260,9 +356,12 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     b = tire[R_WIDTH]
     out[O_RADIUS_EFF] = r
     s = max(s, 0.0)
+    e0 = max(shift, 0.0)
+    out[O_SHIFT] = e0
     penetration = r - h  # below the surface ahead
-    if not (penetration > 0.0):  # also catches NaN input
+    if not (penetration > 0.0) or not (e0 < 1e3):  # also catches NaN input
         out[O_RUT] = s
+        out[O_DEPTH] = max(s + penetration, 0.0) if penetration == penetration else 0.0
         return
     penetration = min(penetration, r)  # a centre below the surface is clipped to a full radius
     i = min(max(slip, -1.0), 1.0)
@@ -270,10 +369,12 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     k = terrain[T_K]
     k_0 = terrain[T_K0]
     a_u = terrain[T_AU]
-    z_u = max(z_u, s)
+    # In the soil's own coordinates (depth below the top of its column, e0).
+    z_rel = max(z_u - e0, 0.0)
     d_bottom = s + penetration
     p_ground0 = tire[R_INFLATION] + tire[R_CARCASS0]
-    p_rigid = soil_pressure(d_bottom, z_u, n, k, k_0, a_u)
+    p_rigid = soil_pressure(d_bottom - e0, z_rel, n, k, k_0, a_u)
+    k_carcass = tire[R_CARCASS_K]
     if p_rigid <= p_ground0:
         mode = MODE_RIGID
         d_a = d_bottom
@@ -281,17 +382,34 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
         p_m = p_rigid
     else:
         mode = MODE_ELASTIC
-        d_a = _flat_depth(d_bottom, s, z_u, n, k, k_0, a_u, p_ground0, tire[R_CARCASS_K])
+        lo_rel = max(s - e0, 0.0)
+        d_a = e0 + _flat_depth(d_bottom - e0, lo_rel, z_rel, n, k, k_0, a_u, p_ground0, k_carcass)
         deflection = d_bottom - d_a
-        p_m = p_ground0 + tire[R_CARCASS_K] * deflection
+        p_m = p_ground0 + k_carcass * deflection
+        stop = tire[R_RIM_STOP]
+        k_rim = tire[R_RIM_K]
+        if deflection > stop and k_rim > 0.0:
+            # Past the rim stop the ground pressure rises k_rim per metre more.
+            d_a = e0 + _flat_depth(d_bottom - e0, lo_rel, z_rel, n, k, k_0, a_u, p_ground0 - k_rim * stop,
+                                   k_carcass + k_rim)
+            deflection = d_bottom - d_a
+            p_m = p_ground0 + k_carcass * deflection + k_rim * max(deflection - stop, 0.0)
+        section = tire[R_SECTION]
+        if deflection > section:
+            # Bottomed out: the carcass is flat on the rim and the soil carries what it can.
+            deflection = section
+            d_a = d_bottom - section
+            p_m = soil_pressure(d_a - e0, z_rel, n, k, k_0, a_u)
     if not (p_m > 0.0):
         # No normal stress anywhere on the contact: the tire only touches soil that has
-        # sprung back (a wheel lifted inside its rebound), and carries nothing.
+        # sprung back (a wheel lifted inside its rebound) or been dug out, and carries nothing.
         out[O_RUT] = s
+        out[O_DEPTH] = d_bottom
+        out[O_DEFLECTION] = 0.0
         return
     sinkage = d_a - s
-    z_new = max(z_u, d_a)
-    rut = max(surface_depth(z_new, n, k, k_0, a_u), s)
+    z_new = max(z_rel, d_a - e0)
+    rut = max(e0 + surface_depth(z_new, n, k, k_0, a_u), s)
     unrecovered = rut - s  # z_D, relative to the surface ahead
     theta_1 = _angle_from_depth(penetration, r)
     theta_c = _angle_from_depth(deflection, r)
@@ -299,6 +417,7 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     a = theta_1 - theta_c
     e = theta_2 - theta_c
     l_ab = 2.0 * r * math.sin(theta_c)
+    r_eff = r - deflection
 
     # Ramp moments: int (theta_end - theta)/span * {cos, sin}(theta) over [theta_c, theta_end].
     g_a = _g_ramp(a)
@@ -312,26 +431,48 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
 
     tau_max = terrain[T_COHESION] + p_m * terrain[T_TAN_PHI]
     shear_k = terrain[T_SHEAR_K]
-    j_b = i * r * a
+    # Shear displacement: the paper's uniform slip, j = i s along the contact. An arc's
+    # rim, though, slides over the soil at its own rate as it rolls: averaged over the
+    # arc with its stress ramp as weight, at the slip i_arc = 1 - (1 - i) (r_e / r)
+    # c_arc / (span / 2) >= i (the Wong-Reece kinematics, i_r = 1 - (1 - i) r_e / r on the
+    # unloaded radius). Driving (i >= 0) the arcs slide forward at least as fast as the
+    # flat, and the uniform slip stands. Braking, an arc sliding forward while the flat
+    # slides back would give shear that drives the wheel (12-25 W at 1 m/s between -3 and
+    # -1 % slip on dry sand): with the arc kinematics on, each arc's shear displacement
+    # takes the slip of smaller magnitude of the two where they agree in sign and none
+    # where they do not (minmod), so the soil's shear never does work on the wheel.
+    i_front = i
+    j_fac = 1.0  # scale of the exit arc's shear displacement
+    if tire[R_ARC] > 0.0 and i < 0.0:
+        if a > 0.0:
+            arc_f = 2.0 * (r * max(_half_minus_g(a) + 2.0 * math.sin(0.5 * theta_1) ** 2 * g_a
+                                   - math.sin(theta_1) * f_a, 0.0) + deflection * c_bc) / (r * a)
+            i_front = min(i + (1.0 - i) * arc_f, 0.0)
+        if e > 0.0:
+            arc_r = 2.0 * (r * max(_half_minus_g(e) + 2.0 * math.sin(0.5 * theta_2) ** 2 * g_e
+                                   - math.sin(theta_2) * f_e, 0.0) + deflection * c_ad) / (r * e)
+            j_fac = min(max((i + (1.0 - i) * arc_r) / i, 0.0), 1.0)
+    j_b = i_front * r * a
     tau_b = tau_max * _janosi(j_b, shear_k)
-    tau_a = tau_max * _janosi(j_b + i * l_ab, shear_k)
-    # int_0^l (1 - exp(-(|j_B| + |i| x)/K)) dx, written without cancellation.
-    jb_k = abs(j_b) / shear_k
-    q_l = abs(i) * l_ab / shear_k
-    flat_shape = l_ab * (-math.expm1(-jb_k) + math.exp(-jb_k) * _psi(q_l))
-    flat_shear = math.copysign(tau_max * flat_shape, i)  # b * this = flat thrust / b
+    j_a = j_b + i * l_ab
+    tau_a = tau_max * _janosi(j_a * j_fac, shear_k)
+    # int_0^l tau(j_B + i x) dx / tau_max (j_B and i agree in sign), written without cancellation.
+    flat_shear = tau_max * _one_signed_flat(j_b, j_a, l_ab, shear_k)  # b * this = flat thrust
 
     load = b * r * (p_m * c_bc + tau_b * s_bc) + b * r * (p_m * c_ad - tau_a * s_ad) + p_m * b * l_ab  # eq. (1)
     resistance = r * b * p_m * (s_bc - s_ad)  # eq. (2)
     thrust = r * b * (tau_b * c_bc + tau_a * c_ad) + b * flat_shear  # eq. (3)
     torque = b * r * r * 0.5 * (tau_b * a + tau_a * e) + b * r * math.cos(theta_c) * flat_shear  # eq. (5)
+    # Bulldozing of the soil ahead of the sunk wheel (Bekker; Wong ch. 2).
+    z_b = max(sinkage, 0.0)
+    bulldozing = b * (terrain[T_BULL_C] * z_b + terrain[T_BULL_G] * z_b * z_b)
 
     # The soil pushes, it never pulls: with almost no normal stress, the vertical part
     # of cohesive shear on a braking wheel could make eq. (1) slightly negative.
     out[O_LOAD] = max(load, 0.0)
     out[O_RESISTANCE] = resistance
     out[O_THRUST] = thrust
-    out[O_DRAWBAR] = thrust - resistance  # eq. (4)
+    out[O_DRAWBAR] = thrust - resistance - bulldozing  # eq. (4), with bulldozing
     out[O_TORQUE] = torque
     out[O_SINKAGE] = sinkage
     out[O_DEFLECTION] = deflection
@@ -342,15 +483,28 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     out[O_THETAC] = theta_c
     out[O_PEAK_PRESSURE] = p_m
     out[O_MODE] = mode
-    out[O_RADIUS_EFF] = r - deflection
+    out[O_RADIUS_EFF] = r_eff
+    out[O_BULLDOZING] = bulldozing
+
+
+@nb.njit(cache=True, inline="always")
+def _one_signed_flat(j0: float, j1: float, length: float, shear_k: float) -> float:
+    """``int sign(j) (1 - exp(-|j| / K)) dx`` over a length on which j runs linearly from j0 to j1
+    without changing sign [m], written without cancellation."""
+    if length <= 0.0:
+        return 0.0
+    sgn = 1.0 if (j0 + j1) >= 0.0 else -1.0
+    start = min(abs(j0), abs(j1)) / shear_k
+    q = abs(j1 - j0) / shear_k
+    return sgn * length * (-math.expm1(-start) + math.exp(-start) * _psi(q))
 
 
 @nb.njit(cache=True)
 def evaluate_packed(h: FloatArray, s: FloatArray, z_u: FloatArray, slip: FloatArray,
-                    terrain: FloatArray, tire: FloatArray, out: FloatArray) -> None:
+                    terrain: FloatArray, tire: FloatArray, out: FloatArray, shift: FloatArray) -> None:
     """Evaluate ``len(h)`` wheels in one call (rows of the packed tables)."""
     for w in range(h.shape[0]):
-        wheel_point(h[w], s[w], z_u[w], slip[w], terrain[w], tire[w], out[w])
+        wheel_point(h[w], s[w], z_u[w], slip[w], terrain[w], tire[w], out[w], shift[w])
 
 
 @nb.njit(cache=True)
@@ -386,6 +540,67 @@ def relax_slip(slip: float, omega: float, speed: float, rolling_radius: float, d
     return min(max(new, -1.0), 1.0)
 
 
+@nb.njit(cache=True)
+def unloaded_slip(slip: float, rolling_radius: float, radius: float) -> float:
+    """Slip against the unloaded radius, ``1 - V / (w r) = 1 - (1 - i) r_e / r`` [-], from the
+    slip ``i`` against the effective radius ``r_e`` (what most published slip figures use)."""
+    return 1.0 - (1.0 - slip) * rolling_radius / radius
+
+
+@nb.njit(cache=True)
+def contact_length(out: FloatArray, radius: float) -> float:
+    """Horizontal length of the contact [m]: ``r (sin theta_1 + sin theta_2)`` (flat portion included)."""
+    return radius * (math.sin(out[O_THETA1]) + math.sin(out[O_THETA2]))
+
+
+@nb.njit(cache=True)
+def hysteresis_coefficient(deflection: float, tire: FloatArray) -> float:
+    """Tire hysteresis (rolling resistance) coefficient ``f_r(delta)`` [-].
+
+    ``f_r0 (1 - s + s delta / delta_ref)``: a share ``s`` of the hard-road figure ``f_r0``
+    is carcass flexing, whose loss per unit distance grows in proportion to the
+    deflection (the strain energy cycled per revolution); ``delta_ref`` is the
+    deflection at which ``f_r0`` holds. ``s = 0`` is the paper's constant ``f_r``.
+    """
+    share = tire[R_HYST_SHARE]
+    f0 = tire[R_HYSTERESIS]
+    if share <= 0.0:
+        return f0
+    return f0 * (1.0 - share + share * max(deflection, 0.0) / tire[R_HYST_REF])
+
+
+@nb.njit(cache=True)
+def advance_dig(dig: float, base: float, slip_speed: float, speed: float, length: float, kappa: float,
+                dt: float) -> float:
+    """Advance a wheel's dig depth by ``dt`` [s] (slip-sinkage and dig-in, ``docs/model.md`` sec. 4).
+
+    ``x = dig - base`` is the soil the wheel has dug out below ``base``, the top of
+    the soil entering its contact [m]. The slipping rim excavates at
+    ``kappa |w r_e - V|`` while fresh soil replaces the dug soil as the wheel moves
+    on, over the contact length: ``dx/dt = kappa v_j - (|V| / l) x``. The linear ODE is
+    integrated exactly, so any ``dt`` is stable; its steady state
+    ``x = kappa l v_j / |V| = kappa l |i| / (1 - i)`` is the slip-sinkage of a moving
+    wheel, and at ``V = 0`` the wheel digs on at ``kappa |w r_e|`` without limit.
+
+    Args:
+        dig: Depth of the dug floor below the original surface [m].
+        base: Top of the soil entering the contact, below the original surface [m].
+        slip_speed: ``|w r_e - V|`` [m/s] (0 when the wheel does not touch the soil).
+        speed: Forward speed of the wheel centre [m/s].
+        length: Contact length [m] (> 0).
+        kappa: Slip-sinkage coefficient [-].
+        dt: Time step [s].
+
+    Returns:
+        The new dig depth [m], never above ``base``.
+    """
+    x = max(dig - base, 0.0)
+    y = abs(speed) * dt / max(length, 1e-3)
+    decay = math.exp(-y)
+    phi = 1.0 - y * (0.5 - y / 6.0) if y < 1e-4 else -math.expm1(-y) / y  # (1 - e^-y) / y
+    return base + x * decay + kappa * abs(slip_speed) * dt * phi
+
+
 # --------------------------------------------------------------------------- friendly API
 
 
@@ -408,7 +623,7 @@ class WheelForces:
     tire_deflection: FloatArray
     """Tire deflection delta [m] (0 in rigid mode)."""
     depth: FloatArray
-    """Depth of the lowest tire point below the original surface [m]."""
+    """Depth of the lowest tire point below the original surface [m] (in or out of contact; 0 above it)."""
     rut_depth: FloatArray
     """Depth of the rebounded surface left behind the wheel [m]."""
     theta_1: FloatArray
@@ -423,6 +638,16 @@ class WheelForces:
     """0 airborne, 1 rigid, 2 elastic (see :data:`MODE_NAMES`)."""
     rolling_radius: FloatArray
     """Effective rolling radius r - delta [m]."""
+    bulldozing: FloatArray
+    """Bulldozing resistance R_b [N] of the soil ahead (0 when the term is off)."""
+    shift: FloatArray
+    """Depth [m] below the original surface at which the soil under the wheel starts
+    (soil dug out or plastically reloaded, see :func:`cell_surface`)."""
+
+    @property
+    def motion_resistance(self) -> FloatArray:
+        """Soil motion resistance [N]: compaction (eq. 2) plus bulldozing."""
+        return self.rolling_resistance + self.bulldozing
 
 
 def _as_rows(x: npt.ArrayLike, m: int, cols: int, name: str) -> FloatArray:
@@ -435,16 +660,19 @@ def _as_rows(x: npt.ArrayLike, m: int, cols: int, name: str) -> FloatArray:
 
 
 def evaluate(height: npt.ArrayLike, slip: npt.ArrayLike, terrain: npt.ArrayLike, tire: npt.ArrayLike,
-             surface_depth: npt.ArrayLike = 0.0, compaction_depth: npt.ArrayLike = 0.0) -> WheelForces:
-    """Evaluate the soil-tire model for an array of wheels (broadcast inputs).
+             surface_depth: npt.ArrayLike = 0.0, compaction_depth: npt.ArrayLike = 0.0,
+             shift: npt.ArrayLike = 0.0) -> WheelForces:
+    """Evaluate the soil-tire model for an array of moving wheels (broadcast inputs).
 
     Args:
         height: Wheel-centre height above the soil surface ahead [m].
-        slip: Longitudinal slip [-] (see :func:`slip_ratio`).
+        slip: Longitudinal slip [-] against the effective radius (see :func:`slip_ratio`).
         terrain: A packed terrain row (:func:`pack_terrain`) or one row per wheel.
         tire: A packed tire row (:func:`pack_tire`) or one row per wheel.
         surface_depth: Depth of the surface ahead below the original surface [m].
         compaction_depth: Deepest past compaction under the wheel [m].
+        shift: Depth at which the soil under the wheel starts [m] (dug out, see
+            :func:`steady_dig`).
 
     Returns:
         A :class:`WheelForces` of arrays with the broadcast shape, flattened.
@@ -452,29 +680,29 @@ def evaluate(height: npt.ArrayLike, slip: npt.ArrayLike, terrain: npt.ArrayLike,
     Raises:
         ValueError: a non-finite input, or tables of the wrong shape.
     """
-    h, i, s, z = (np.ravel(a).astype(np.float64) for a in np.broadcast_arrays(
+    h, i, s, z, e = (np.ravel(a).astype(np.float64) for a in np.broadcast_arrays(
         np.asarray(height, float), np.asarray(slip, float), np.asarray(surface_depth, float),
-        np.asarray(compaction_depth, float)))
-    for name, a in (("height", h), ("slip", i), ("surface_depth", s), ("compaction_depth", z)):
+        np.asarray(compaction_depth, float), np.asarray(shift, float)))
+    for name, a in (("height", h), ("slip", i), ("surface_depth", s), ("compaction_depth", z), ("shift", e)):
         if not np.all(np.isfinite(a)):
             raise ValueError(f"{name} contains non-finite values {a[~np.isfinite(a)][:3]}: expected finite")
     m = h.shape[0]
     ter = _as_rows(terrain, m, TERRAIN_COLUMNS, "terrain")
     tir = _as_rows(tire, m, TIRE_COLUMNS, "tire")
     out = np.empty((m, OUT_COLUMNS))
-    evaluate_packed(h, s, z, i, ter, tir, out)
+    evaluate_packed(h, s, z, i, ter, tir, out, e)
     return WheelForces(
         load=out[:, O_LOAD], rolling_resistance=out[:, O_RESISTANCE], thrust=out[:, O_THRUST],
         drawbar_pull=out[:, O_DRAWBAR], torque=out[:, O_TORQUE], sinkage=out[:, O_SINKAGE],
         tire_deflection=out[:, O_DEFLECTION], depth=out[:, O_DEPTH], rut_depth=out[:, O_RUT],
         theta_1=out[:, O_THETA1], theta_2=out[:, O_THETA2], theta_c=out[:, O_THETAC],
         peak_pressure=out[:, O_PEAK_PRESSURE], mode=out[:, O_MODE].astype(np.int64),
-        rolling_radius=out[:, O_RADIUS_EFF])
+        rolling_radius=out[:, O_RADIUS_EFF], bulldozing=out[:, O_BULLDOZING], shift=out[:, O_SHIFT])
 
 
 def equilibrium_height(load: float, slip: float, terrain: FloatArray, tire: FloatArray,
                        surface_depth: float = 0.0, compaction_depth: float = 0.0,
-                       tol: float = 1e-10) -> float:
+                       tol: float = 1e-10, shift: float = 0.0) -> float:
     """Wheel-centre height [m] at which the soil carries the vertical ``load`` [N].
 
     The soil reaction falls monotonically as the centre rises, so the root is found
@@ -492,7 +720,7 @@ def equilibrium_height(load: float, slip: float, terrain: FloatArray, tire: Floa
     out = np.empty(OUT_COLUMNS)
 
     def excess(h: float) -> float:
-        wheel_point(h, surface_depth, compaction_depth, slip, terrain, tire, out)
+        wheel_point(h, surface_depth, compaction_depth, slip, terrain, tire, out, shift)
         return out[O_LOAD] - load
 
     lo, hi = 0.0, r
@@ -500,3 +728,63 @@ def equilibrium_height(load: float, slip: float, terrain: FloatArray, tire: Floa
         raise ValueError(f"load = {load:.6g} N: the soil cannot carry it even with the wheel sunk to its "
                          f"axle (capacity {out[O_LOAD]:.6g} N)")
     return float(brentq(excess, lo, hi, xtol=tol, rtol=1e-14, maxiter=200))
+
+
+def steady_dig(load: float, slip: float, terrain: FloatArray, tire: FloatArray, surface_depth: float = 0.0,
+               compaction_depth: float = 0.0, base: float = 0.0, tol: float = 1e-9) -> tuple[float, float, bool]:
+    """Steady state of a moving wheel that digs: ``(height [m], shift [m], dug_in)``.
+
+    The dig of :func:`advance_dig` at its steady state, ``x = kappa l |i| / (1 - i)``,
+    solved together with the vertical equilibrium (the contact length l depends on
+    the sinkage, which depends on x). ``dug_in`` is True where no steady state
+    exists before the wheel is sunk to its axle (at slip 1, V = 0: the wheel digs
+    on), and the state returned is then the one at axle depth (centre at the surface
+    ahead).
+
+    Args:
+        load: Vertical load [N].
+        slip: Slip against the effective radius [-], in [-1, 1].
+        terrain, tire: Packed rows.
+        surface_depth, compaction_depth: Soil met, as :func:`equilibrium_height`.
+        base: Top of the soil column met [m] (0 on virgin soil).
+        tol: Tolerance on the dig depth [m].
+
+    Raises:
+        ValueError: as :func:`equilibrium_height`.
+    """
+    from scipy.optimize import brentq
+
+    kappa = float(terrain[T_DIG])
+    i = min(max(float(slip), -1.0), 1.0)
+    r = float(tire[R_RADIUS])
+    out = np.empty(OUT_COLUMNS)
+
+    def height(x: float) -> float:
+        return equilibrium_height(load, i, terrain, tire, surface_depth, compaction_depth, shift=base + x)
+
+    h0 = height(0.0)
+    if kappa <= 0.0 or i == 0.0:
+        return h0, base, False
+
+    def carried_at_axle(x: float) -> float:
+        wheel_point(0.0, surface_depth, compaction_depth, i, terrain, tire, out, base + x)
+        return out[O_LOAD] - load
+
+    # The deepest dig at which the load is still carried above axle depth.
+    if carried_at_axle(r) >= 0.0:
+        x_max = r
+    else:
+        x_max = float(brentq(carried_at_axle, 0.0, r, xtol=1e-12))
+    if i >= 1.0:
+        return 0.0, base + x_max, True
+    ratio = abs(i) / (1.0 - i)
+
+    def residual(x: float) -> float:
+        h = height(x)
+        wheel_point(h, surface_depth, compaction_depth, i, terrain, tire, out, base + x)
+        return kappa * contact_length(out, r) * ratio - x
+
+    if residual(x_max * (1.0 - 1e-9)) >= 0.0:
+        return 0.0, base + x_max, True
+    x = float(brentq(residual, 0.0, x_max * (1.0 - 1e-9), xtol=tol))
+    return height(x), base + x, False

@@ -13,7 +13,7 @@ import numpy.typing as npt
 
 from .params import LB
 from .profiles import TorqueProfile
-from .simulation import Simulation, SimulationParams
+from .simulation import WS_RADIUS, Simulation, SimulationParams
 from .terrain import Course
 from .vehicle import VehicleParams
 
@@ -116,7 +116,7 @@ def run_profile(vehicle: VehicleParams, course: Course, profile: TorqueProfile, 
         rows["depth"].append(sim.wheel_depth.copy())
         rows["tire_deflection"].append(sim.tire_deflection.copy())
         rows["load"].append(sim.wheel_load.copy())
-        rows["wheel_speed"].append(sim.wheel_spin * sim.wheel_state[:, 1])
+        rows["wheel_speed"].append(sim.wheel_spin * sim.wheel_state[:, WS_RADIUS])
         rows["wheel_velocity"].append(sim.vehicle.state[1:, 2].copy())
     arrays = {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
     return Trace(gross_mass=vehicle.gross_mass, **arrays)

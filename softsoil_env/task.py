@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .params import G, ParameterError, _check
-from .simulation import Simulation
+from .simulation import WS_RADIUS, Simulation
 from .vehicle import N_WHEELS
 
 FloatArray = npt.NDArray[np.float64]
@@ -51,7 +51,7 @@ def observe(sim: Simulation) -> npt.NDArray[np.float32]:
     obs = np.concatenate((
         sim.wheel_slip,
         sim.wheel_sinkage,
-        sim.wheel_spin * sim.wheel_state[:, 1],
+        sim.wheel_spin * sim.wheel_state[:, WS_RADIUS],
         sim.tire_deflection,
         sim.wheel_load / static_load,
         (sim.speed, sim.pitch, sim.pitch_rate),

@@ -47,16 +47,22 @@ class Course:
         cell_size: Length of one memory cell [m].
         lead_in: Extra cells behind x = 0 [m] (the vehicle settles around x = 0 and its
             rear axles start behind it); they take the first segment's terrain.
+        lead_out: Extra cells past the end [m] (the first axle's contact reaches ahead of
+            it when it passes the end); they take the last segment's terrain.
 
     Raises:
         ParameterError: empty, overlapping or gapped segments, or a bad cell size.
     """
 
-    def __init__(self, segments: Sequence[Segment], cell_size: float = 0.025, lead_in: float = 10.0) -> None:
+    def __init__(self, segments: Sequence[Segment], cell_size: float = 0.025, lead_in: float = 10.0,
+                 lead_out: float = 2.0) -> None:
         if not segments:
             raise ParameterError("course: expected at least one segment, got none")
         if not (0.001 <= cell_size <= 0.5):
             raise ParameterError(f"course.cell_size = {cell_size!r} m: expected 0.001..0.5 m")
+        for name, val in (("lead_in", lead_in), ("lead_out", lead_out)):
+            if not (0.0 <= val <= 1e4):
+                raise ParameterError(f"course.{name} = {val!r} m: expected 0..1e4 m")
         for a, b in pairwise(segments):
             if abs(a.end - b.start) > 1e-9:
                 raise ParameterError(f"course: segment ending at {a.end} m is followed by one starting at "
@@ -69,7 +75,7 @@ class Course:
         self.end = float(segments[-1].end)
         self.cell_size = float(cell_size)
         self.origin = self.start - float(lead_in)
-        self.n_cells = int(np.ceil((self.end - self.origin) / self.cell_size)) + 2
+        self.n_cells = int(np.ceil((self.end + float(lead_out) - self.origin) / self.cell_size)) + 2
         centres = self.origin + (np.arange(self.n_cells) + 0.5) * self.cell_size
         bounds = np.array([s.end for s in self.segments[:-1]])
         self.cell_segment = np.searchsorted(bounds, centres, side="right").astype(np.int64)
@@ -84,9 +90,10 @@ class Course:
         """Terrain name of each segment."""
         return [s.terrain.name for s in self.segments]
 
-    def terrain_table(self, tire_width: float, model: ModelParams | None = None) -> npt.NDArray[np.float64]:
+    def terrain_table(self, tire_width: float, model: ModelParams | None = None,
+                      belly_width: float | None = None) -> npt.NDArray[np.float64]:
         """Packed kernel rows, one per segment (see :func:`soil_tire.pack_terrain`)."""
-        return np.stack([st.pack_terrain(s.terrain, tire_width, model) for s in self.segments])
+        return np.stack([st.pack_terrain(s.terrain, tire_width, model, belly_width) for s in self.segments])
 
     def segment_at(self, x: float) -> int:
         """Index of the segment under position ``x`` [m] (clamped to the course)."""
@@ -123,23 +130,39 @@ class Course:
         return cls(segs, cell_size=cell_size)
 
 
-class TrackMemory:
-    """Compaction history of ``n_tracks`` wheel tracks over one course.
+#: Fields of a track memory cell: deepest compaction z_u [m], depth at which the soil starts [m].
+COMPACTION, EXCAVATION = 0, 1
 
-    ``compaction[t, c]`` is the deepest compaction ``z_u`` [m] of cell c of track t.
+
+class TrackMemory:
+    """Soil history of ``n_tracks`` wheel tracks over one course.
+
+    ``memory[t, COMPACTION, c]`` is the deepest compaction ``z_u`` [m] of cell c of
+    track t; ``memory[t, EXCAVATION, c]`` the depth [m] at which its soil starts, soil
+    above it having been dug out by slipping wheels or pressed down by plastic
+    reloading increments (both from the original surface, ``docs/model.md`` sec. 4-5).
     """
 
-    def __init__(self, course: Course, n_tracks: int = 2,
-                 compaction: npt.NDArray[np.float64] | None = None) -> None:
+    def __init__(self, course: Course, n_tracks: int = 2, memory: npt.NDArray[np.float64] | None = None) -> None:
         self.course = course
-        shape = (n_tracks, course.n_cells)
-        if compaction is not None and compaction.shape != shape:
-            raise ParameterError(f"compaction storage of shape {compaction.shape}: expected {shape}")
-        self.compaction = np.zeros(shape) if compaction is None else compaction
+        shape = (n_tracks, 2, course.n_cells)
+        if memory is not None and memory.shape != shape:
+            raise ParameterError(f"soil memory storage of shape {memory.shape}: expected {shape}")
+        self.memory = np.zeros(shape) if memory is None else memory
+
+    @property
+    def compaction(self) -> npt.NDArray[np.float64]:
+        """Deepest compaction per track and cell [m] (a view)."""
+        return self.memory[:, COMPACTION]
+
+    @property
+    def excavation(self) -> npt.NDArray[np.float64]:
+        """Depth at which the soil starts per track and cell [m] (a view)."""
+        return self.memory[:, EXCAVATION]
 
     def reset(self) -> None:
         """Virgin soil everywhere."""
-        self.compaction.fill(0.0)
+        self.memory.fill(0.0)
 
     def rut_profile(self, terrain_table: npt.NDArray[np.float64], track: int, x0: float, x1: float
                     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -147,13 +170,15 @@ class TrackMemory:
         c0, c1 = self.course.cell_index(x0), self.course.cell_index(x1) + 1
         x = self.course.origin + (np.arange(c0, c1, dtype=np.float64) + 0.5) * self.course.cell_size
         depth = np.empty(c1 - c0)
-        _surface_profile(self.compaction[track, c0:c1], self.course.cell_segment[c0:c1], terrain_table, depth)
+        m = self.memory[track]
+        _surface_profile(m[COMPACTION, c0:c1], m[EXCAVATION, c0:c1], self.course.cell_segment[c0:c1],
+                         terrain_table, depth)
         return x, depth
 
 
 @nb.njit(cache=True)
-def _surface_profile(z_u: npt.NDArray[np.float64], seg: npt.NDArray[np.int64], table: npt.NDArray[np.float64],
-                     out: npt.NDArray[np.float64]) -> None:
+def _surface_profile(z_u: npt.NDArray[np.float64], dug: npt.NDArray[np.float64], seg: npt.NDArray[np.int64],
+                     table: npt.NDArray[np.float64], out: npt.NDArray[np.float64]) -> None:
     for c in range(z_u.shape[0]):
         row = table[seg[c]]
-        out[c] = st.surface_depth(z_u[c], row[st.T_N], row[st.T_K], row[st.T_K0], row[st.T_AU])
+        out[c] = st.cell_surface(z_u[c], dug[c], row[st.T_N], row[st.T_K], row[st.T_K0], row[st.T_AU])

@@ -19,11 +19,9 @@ import numpy.typing as npt
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .batch import F_PITCHED, F_REACHED, F_STUCK, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch
+from .batch import FLAG_KEYS, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch, physical_info
 from .env import SoftSoilEnv
 from .params import ParameterError
-from .simulation import SC_ENERGY, W_DRIVE, W_SLIP
-from .soil_tire import O_DEFLECTION, O_DEPTH, O_DRAWBAR, O_LOAD, O_SINKAGE
 
 ObsArray = npt.NDArray[np.float32]
 
@@ -152,8 +150,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             batch.advance(active, torques[active])
             self._steps[active] += 1
             rewards[active] = batch.rewards(active)
-            f = batch.flags[active]
-            term = f[:, F_REACHED] | f[:, F_STUCK] | f[:, F_PITCHED]
+            term = batch.flags[active].any(axis=1)
             limit = batch.times(active) >= self.time_limit - 1e-9
             if self.max_episode_steps is not None:
                 limit |= self._steps[active] >= self.max_episode_steps
@@ -210,20 +207,10 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             "pitch_rad": s.state[:, 0, 4].copy(),
             "gvw_klb": np.array([sim.vehicle_params.gross_weight_klb for sim in sims]),  # type: ignore[union-attr]
             "terrain": terrain,
-            "slip": s.extra[:, :, W_SLIP].copy(),
-            "sinkage_m": s.out[:, :, O_SINKAGE].copy(),
-            "depth_m": s.out[:, :, O_DEPTH].copy(),
-            "tire_deflection_m": s.out[:, :, O_DEFLECTION].copy(),
-            "load_N": s.out[:, :, O_LOAD].copy(),
-            "drawbar_pull_N": s.out[:, :, O_DRAWBAR].copy(),
-            "torque_Nm": s.extra[:, :, W_DRIVE].copy(),
-            "mean_slip": s.extra[:, :, W_SLIP].mean(axis=1),
-            "mean_sinkage_m": s.out[:, :, O_DEPTH].mean(axis=1),
-            "drive_energy_J": s.scalars[:, SC_ENERGY].copy(),
-            "reached_goal": flags[:, F_REACHED],
-            "immobilised": flags[:, F_STUCK],
-            "pitched_over": flags[:, F_PITCHED],
+            **physical_info(s, slice(None)),
         }
+        for k, key in enumerate(FLAG_KEYS):
+            info[key] = flags[:, k]
         mask = np.ones(n, dtype=np.bool_)
         for key in list(info):
             info[f"_{key}"] = mask

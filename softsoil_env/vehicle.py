@@ -72,6 +72,21 @@ class VehicleParams:
     """Hull length [m] (drawing only)."""
     hull_height: float = 1.6
     """Hull height [m] (drawing only)."""
+    ground_clearance: float = 0.50
+    """Height of the hull's belly above a hard road at static ride height, undeflected tires [m]."""
+    belly_width: float = 1.5
+    """Width of the belly between the wheel tracks that meets the soil when the wheels sink [m]."""
+    belly_front_overhang: float = 0.3
+    """Length of the belly ahead of the first axle [m]."""
+    belly_rear_overhang: float = 0.3
+    """Length of the belly behind the last axle [m]."""
+    belly_damping: float = 30e3
+    """Damping of the belly's soil contact per unit contact area [N s/m^3]."""
+    top_speed: float = 27.8
+    """Road top speed [m/s]: the drive (gearing and governor) cannot spin a wheel's rim faster;
+    the torque fades out over its last 5 % (0 = no limit)."""
+    drag_area: float = 5.4
+    """Aerodynamic drag area C_d A [m^2]: a drag ``0.5 rho C_d A v^2`` on the hull (rho = 1.2 kg/m^3)."""
     name: str = "lav25"
 
     def __post_init__(self) -> None:
@@ -91,6 +106,17 @@ class VehicleParams:
         _check(o, "suspension_travel", self.suspension_travel, 0.0, 1.0, lo_open=True, unit="[m]")
         _check(o, "spring_length", self.spring_length, 0.0, 3.0, lo_open=True, unit="[m]")
         _check(o, "engine_power", self.engine_power, 0.0, 1e8, unit="[W]")
+        _check(o, "ground_clearance", self.ground_clearance, 0.05, 3.0, unit="[m]")
+        _check(o, "belly_width", self.belly_width, 0.0, 5.0, lo_open=True, unit="[m]")
+        _check(o, "belly_front_overhang", self.belly_front_overhang, -2.0, 5.0, unit="[m]")
+        _check(o, "belly_rear_overhang", self.belly_rear_overhang, -2.0, 5.0, unit="[m]")
+        if self.belly_front_overhang + self.belly_rear_overhang + self.axle_stations[-1] - self.axle_stations[0] <= 0.1:
+            raise ParameterError(f"{o}: belly_front_overhang = {self.belly_front_overhang!r} m and "
+                                 f"belly_rear_overhang = {self.belly_rear_overhang!r} m leave a belly shorter than "
+                                 "0.1 m: expected a longer belly")
+        _check(o, "belly_damping", self.belly_damping, 0.0, 1e7, unit="[N s/m^3]")
+        _check(o, "top_speed", self.top_speed, 0.0, 200.0, unit="[m/s]")
+        _check(o, "drag_area", self.drag_area, 0.0, 100.0, unit="[m^2]")
 
     @property
     def gross_weight_klb(self) -> float:
@@ -101,6 +127,17 @@ class VehicleParams:
     def hull_mass(self) -> float:
         """Sprung mass [kg]."""
         return self.gross_mass - N_WHEELS * self.wheel_mass
+
+    def belly_geometry(self) -> tuple[float, float, float]:
+        """The belly in the hull's frame (origin at the CG, x forward): ``(y, x_rear, x_front)`` [m].
+
+        At static ride height the wheel centres are ``cg_height`` below the CG and a
+        hard road ``radius`` below them, so the belly is ``ground_clearance`` above that.
+        """
+        y = -self.cg_height - self.tire.radius + self.ground_clearance
+        x_front = self.cg_station - self.axle_stations[0] + self.belly_front_overhang
+        x_rear = self.cg_station - self.axle_stations[-1] - self.belly_rear_overhang
+        return y, x_rear, x_front
 
     def static_spring_forces(self) -> npt.NDArray[np.float64]:
         """Spring force per axle [N] (each side carries this) at static equilibrium.

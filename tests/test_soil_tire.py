@@ -1,10 +1,14 @@
-"""Physics checks of the soil-tire kernel (``softsoil_env.soil_tire``).
+"""Physics checks of the soil-tire kernel (``softsoil_env.soil_tire``): the paper's model.
 
-Each test checks a property that follows from the formulation in
-``shared/design/MODEL.md`` (sections 1-3 and 7) and can fail: closed forms against an
-independent numerical quadrature of the paper's eqs. 1-5, Bekker's elastic and rigid
-limits, zero-slip and braking symmetries, multi-pass compaction and rebound, the soil
-law, and finiteness over extreme inputs.
+Each test checks a property that follows from the formulation in ``docs/model.md``
+(sections 1-3) and can fail: closed forms against an independent numerical quadrature
+of the paper's eqs. 1-5, Bekker's elastic and rigid limits, zero-slip and braking
+symmetries, multi-pass compaction and rebound, the soil law, and finiteness over
+extreme inputs. These run on the reference paper's model (``ModelParams.paper()``),
+which stays available; the closed forms, the zero-slip state and finiteness are also
+checked with every extension on, and the extensions themselves (slip-sinkage,
+bulldozing, lossy reloading, rim stop, deflection hysteresis, arc kinematics) in
+``test_soil_extensions.py``.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from scipy.integrate import quad
 
 from softsoil_env import config
 from softsoil_env import soil_tire as sk
-from softsoil_env.params import TerrainParams
+from softsoil_env.params import ModelParams, TerrainParams
 
 TIRE = config.load_tire()
 R_TIRE = TIRE.radius
@@ -27,6 +31,8 @@ B_TIRE = TIRE.width
 TERRAIN_NAMES = config.list_presets("terrains")
 TERRAINS = {name: config.load_terrain(name) for name in TERRAIN_NAMES}
 RIGID_INFLATION = 5e6  # [Pa]: far above any soil pressure reached here, so the tire stays rigid
+PAPER = ModelParams.paper()
+FULL = ModelParams()
 
 
 def bekker_k(ter: TerrainParams, b: float = B_TIRE) -> float:
@@ -34,29 +40,33 @@ def bekker_k(ter: TerrainParams, b: float = B_TIRE) -> float:
     return ter.k_c / b + ter.k_phi
 
 
-def packed(name: str, inflation: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Packed terrain and tire rows for a shipped terrain (inflation default: the tire's for it)."""
+def packed(name: str, inflation: float | None = None, model: ModelParams = PAPER) -> tuple[np.ndarray, np.ndarray]:
+    """Packed terrain and tire rows for a shipped terrain (inflation default: the tire's for it;
+    model default: the paper's)."""
     infl = TIRE.inflation_for(name) if inflation is None else inflation
-    return sk.pack_terrain(TERRAINS[name], B_TIRE), sk.pack_tire(TIRE, infl)
+    return sk.pack_terrain(TERRAINS[name], B_TIRE, model), sk.pack_tire(TIRE, infl, model)
 
 
 def one(height: float, slip: float, name: str, inflation: float | None = None, s: float = 0.0,
-        z_u: float = 0.0) -> sk.WheelForces:
-    ter, tir = packed(name, inflation)
-    return sk.evaluate(height, slip, ter, tir, surface_depth=s, compaction_depth=z_u)
+        z_u: float = 0.0, model: ModelParams = PAPER, shift: float = 0.0) -> sk.WheelForces:
+    ter, tir = packed(name, inflation, model)
+    return sk.evaluate(height, slip, ter, tir, surface_depth=s, compaction_depth=z_u, shift=shift)
 
 
 # --------------------------------------------------------------------------- reference quadrature
 
 
 def quadrature_forces(theta_1: float, theta_2: float, theta_c: float, p_m: float, slip: float, r: float,
-                      b: float, ter: TerrainParams) -> tuple[float, float, float, float]:
-    """W, R, F, T_e by numerical quadrature of eqs. 1-5 with the stress shapes of MODEL.md sec. 3.
+                      b: float, ter: TerrainParams, arc_kinematics: bool = False
+                      ) -> tuple[float, float, float, float]:
+    """W, R, F, T_e by numerical quadrature of eqs. 1-5 with the stress shapes of docs/model.md sec. 3.
 
     Written independently of the kernel: the stress distributions are built from their
     definitions (piecewise linear normal stress, Janosi-Hanamoto shear with j = i s) and
     integrated with ``scipy.integrate.quad``; only the geometry (angles) and the peak
-    pressure are taken from the model.
+    pressure are taken from the model. With ``arc_kinematics`` (braking only), each
+    arc's slip is the minmod of the wheel's slip and the arc's own ramp-weighted sliding
+    ``1 - (1 - i) (r_e / r) <cos>``, the mean cosine integrated numerically here.
     """
     i = slip
     c, tan_phi, shear_k = ter.cohesion, math.tan(ter.friction_angle), ter.shear_modulus
@@ -65,17 +75,28 @@ def quadrature_forces(theta_1: float, theta_2: float, theta_c: float, p_m: float
     l_ab = 2.0 * r * math.sin(theta_c)
     tau_max = c + p_m * tan_phi
 
-    def tau(j: float) -> float:  # Janosi-Hanamoto, odd in the shear displacement j
-        return tau_max * math.copysign(-math.expm1(-abs(j) / shear_k), j)
-
-    j_b = i * r * a  # slip times the arc length from C to B
-    tau_b = tau(j_b)
-    tau_a = tau(j_b + i * l_ab)
-
     def integral(f, lo: float, hi: float) -> float:
         if not hi > lo:
             return 0.0
         return quad(f, lo, hi, epsabs=1e-300, epsrel=1e-12, limit=200)[0]
+
+    def tau(j: float) -> float:  # Janosi-Hanamoto, odd in the shear displacement j
+        return tau_max * math.copysign(-math.expm1(-abs(j) / shear_k), j)
+
+    def arc_slip(end: float) -> float:  # ramp-weighted sliding slip of the arc from theta_c to end
+        span = end - theta_c
+        mean_cos = integral(lambda t: (end - t) / span * math.cos(t), theta_c, end) / (0.5 * span)
+        return 1.0 - (1.0 - i) * (r - r * (1.0 - math.cos(theta_c))) / r * mean_cos
+
+    i_front, j_scale = i, 1.0
+    if arc_kinematics and i < 0.0:
+        if a > 0.0:
+            i_front = min(arc_slip(theta_1), 0.0)
+        if e > 0.0:
+            j_scale = min(max(arc_slip(theta_2) / i, 0.0), 1.0)
+    j_b = i_front * r * a  # slip times the arc length from C to B
+    tau_b = tau(j_b)
+    tau_a = tau((j_b + i * l_ab) * j_scale)
 
     def p_bc(t: float) -> float:  # 0 at C (theta_1) -> p_m at B (theta_c)
         return p_m * (theta_1 - t) / a
@@ -152,12 +173,14 @@ def random_states(rng: np.random.Generator, per_terrain: int) -> list[dict]:
     return states
 
 
-def test_closed_forms_match_quadrature():
+@pytest.mark.parametrize("model", [PAPER, FULL], ids=["paper", "extended"])
+def test_closed_forms_match_quadrature(model):
     """Closed-form W, R, F, T_e agree with quadrature of eqs. 1-5 (rel. 1e-6) over random states.
 
     Covers all terrains, rigid and elastic mode, wheels barely touching (angles ~1e-6 rad
     where naive closed forms cancel), axle-deep wheels, exact zero, tiny and full slips,
-    and compaction histories.
+    and compaction histories; for the paper's model and with every extension on (the
+    braking arcs' kinematic bound, the rim stop shaping the geometry).
     """
     rng = np.random.default_rng(20240611)
     states = random_states(rng, per_terrain=160)
@@ -166,13 +189,14 @@ def test_closed_forms_match_quadrature():
     tiny = tiny_flat = 0
     failures = []
     for st_ in states:
-        o = one(st_["height"], st_["slip"], st_["name"], st_["inflation"], st_["s"], st_["z_u"])
+        o = one(st_["height"], st_["slip"], st_["name"], st_["inflation"], st_["s"], st_["z_u"], model=model)
         mode = int(o.mode[0])
         modes[mode] += 1
         th1, th2, thc, p_m = o.theta_1[0], o.theta_2[0], o.theta_c[0], o.peak_pressure[0]
         tiny += th1 < 1e-3
         tiny_flat += 0.0 < thc < 1e-3
-        ref = quadrature_forces(th1, th2, thc, p_m, st_["slip"], R_TIRE, B_TIRE, TERRAINS[st_["name"]])
+        ref = quadrature_forces(th1, th2, thc, p_m, st_["slip"], R_TIRE, B_TIRE, TERRAINS[st_["name"]],
+                                arc_kinematics=model.arc_kinematics)
         ref = (max(ref[0], 0.0), *ref[1:])  # the model clamps W >= 0: soil pushes, never pulls
         got = (o.load[0], o.rolling_resistance[0], o.thrust[0], o.torque[0])
         scales = (p_m * B_TIRE * R_TIRE * 1e-3,) * 3 + (p_m * B_TIRE * R_TIRE**2 * 1e-3,)
@@ -336,18 +360,21 @@ def working_load(name: str) -> float:
     return min(15e3, 0.4 * sk.evaluate(0.0, 0.0, ter, tir).load[0])
 
 
+@pytest.mark.parametrize("model", [PAPER, FULL], ids=["paper", "extended"])
 @pytest.mark.parametrize("name", TERRAIN_NAMES)
-def test_zero_slip_no_thrust_and_dp_is_minus_r(name):
-    """Zero slip: no shear displacement, so no thrust and no torque; DP = -R <= 0 at equilibrium."""
-    ter, tir = packed(name)
+def test_zero_slip_no_thrust_and_dp_is_minus_r(name, model):
+    """Zero slip: no shear displacement, so no thrust and no torque; DP = -R <= 0 at equilibrium
+    (R the motion resistance: compaction, plus bulldozing with the extensions on)."""
+    ter, tir = packed(name, model=model)
     load = working_load(name)
     h = sk.equilibrium_height(load, 0.0, ter, tir)
     o = sk.evaluate(h, 0.0, ter, tir)
     assert o.load[0] == pytest.approx(load, rel=1e-6)
     assert o.thrust[0] == 0.0
     assert o.torque[0] == 0.0
-    assert o.rolling_resistance[0] >= 0.0
-    assert o.drawbar_pull[0] == -o.rolling_resistance[0]
+    assert o.rolling_resistance[0] >= 0.0 and o.bulldozing[0] >= 0.0
+    assert (o.bulldozing[0] > 0.0) == (model.bulldozing and o.sinkage[0] > 0.0)
+    assert o.drawbar_pull[0] == -o.rolling_resistance[0] - o.bulldozing[0]
     assert o.drawbar_pull[0] <= 0.0
 
 
@@ -590,14 +617,18 @@ _DEPTHS = st.one_of(st.floats(0.0, 2.0, allow_nan=False), st.just(0.0))
 
 @settings(max_examples=400, deadline=None)
 @given(name=st.sampled_from(TERRAIN_NAMES), height=_HEIGHTS, slip=_SLIPS, s=_DEPTHS, z_u=_DEPTHS,
-       inflation=st.floats(1e3, 2e6, allow_nan=False))
-def test_outputs_finite_for_extreme_inputs(name, height, slip, s, z_u, inflation):
-    """Every state the environment can reach gives finite forces, depths and angles."""
-    o = one(height, slip, name, inflation, s, z_u)
+       inflation=st.floats(1e3, 2e6, allow_nan=False), shift=_DEPTHS, extended=st.booleans())
+def test_outputs_finite_for_extreme_inputs(name, height, slip, s, z_u, inflation, shift, extended):
+    """Every state the environment can reach gives finite forces, depths and angles (either model,
+    any dug-out depth)."""
+    o = one(height, slip, name, inflation, s, z_u, model=FULL if extended else PAPER, shift=shift)
     for field, values in vars(o).items():
         assert np.all(np.isfinite(values)), (field, values)
     assert o.rolling_resistance[0] >= -1e-9 * max(o.load[0], 1.0)
     assert o.sinkage[0] >= 0.0 and o.tire_deflection[0] >= 0.0 and o.rut_depth[0] >= 0.0
+    assert o.bulldozing[0] >= 0.0 and o.depth[0] >= 0.0
+    if extended:
+        assert o.tire_deflection[0] <= TIRE.section_height
 
 
 _SPEEDS = st.one_of(st.floats(-1e4, 1e4, allow_nan=False), st.sampled_from([0.0, -0.0, 1e-12, -1e-12]))

@@ -96,7 +96,7 @@ def test_disabled_autoreset_resets_only_the_masked_envs() -> None:
     venv = SoftSoilVectorEnv(num_envs=3, autoreset_mode="Disabled", **SHORT)
     venv.reset(seed=1)
     for _ in range(20):
-        venv.step(np.full((3, 8), 0.5, dtype=np.float32))
+        venv.step(np.full((3, 8), 0.9, dtype=np.float32))
     moved = venv.batch.storage.state[:, 1, 0].copy()
     venv.reset(options={"reset_mask": np.array([False, True, False])})
     x = venv.batch.storage.state[:, 1, 0]

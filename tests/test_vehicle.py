@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from softsoil_env import config, terrain
-from softsoil_env.params import G, ParameterError
+from softsoil_env.params import G, ModelParams, ParameterError
 from softsoil_env.simulation import Simulation, SimulationParams
 from softsoil_env.vehicle import N_AXLES, N_WHEELS, c_functions
 
@@ -35,9 +35,11 @@ def course(name: str) -> terrain.Course:
     return terrain.Course.uniform(config.load_terrain(name), length=300)
 
 
-def make_sim(terrain_name: str, gvw_klb: float = 28, settle_time: float = 3.0, grade: float = 0.0) -> Simulation:
-    """A settled LAV-25-class vehicle at rest on a uniform course."""
-    params = SimulationParams(physics_dt=PHYSICS_DT, control_dt=CONTROL_DT, settle_time=settle_time, grade=grade)
+def make_sim(terrain_name: str, gvw_klb: float = 28, settle_time: float = 3.0, grade: float = 0.0,
+             model: ModelParams | None = None) -> Simulation:
+    """A settled LAV-25-class vehicle at rest on a uniform course (the full model by default)."""
+    params = SimulationParams(physics_dt=PHYSICS_DT, control_dt=CONTROL_DT, settle_time=settle_time, grade=grade,
+                              model=model or ModelParams())
     return Simulation(config.load_vehicle(gvw_klb=gvw_klb), course(terrain_name), params)
 
 
@@ -161,18 +163,16 @@ def test_no_torque_on_level_soil_stays_put(terrain_name: str) -> None:
 def test_coasting_vehicle_never_gains_energy(terrain_name: str) -> None:
     """No free energy: an unpowered vehicle coasting on level soil only loses energy.
 
-    From 3 m/s with zero torque, the mechanical energy (kinetic + gravity + springs)
+    From 6 m/s with zero torque, the mechanical energy (kinetic + gravity + springs)
     after every substep for 8 s never rises above its running minimum by more than
-    rounding and constraint-solver noise, while the vehicle rolls. Measured: the
-    energy falls at every single substep on both soils (largest rise 0 J; smallest
-    fall per substep 2.3 J on dry sand, 17.7 J on lean clay). On dry sand the vehicle
-    comes to rest after 7.5 s; from there on sim.energy() alone rises (by 13.8 J by
-    8 s, 28.4 J by 8.2 s: 1.6e-4 of E0) as the braking pitch relaxes and the tires
-    and soil give back elastic energy that it does not count. That phase is checked
-    with the contact elastic energy included in the next test.
+    rounding and constraint-solver noise, while the vehicle rolls (on dry sand its
+    motion resistance, about 0.09 of its weight, stops it after about 7 s; after that
+    sim.energy() alone may rise a little as the braking pitch relaxes and the tires and
+    soil give back elastic energy that it does not count, which the next test checks
+    with the contact elastic energy included).
     """
     sim = make_sim(terrain_name)
-    sim.reset(initial_speed=3.0)
+    sim.reset(initial_speed=6.0)
     e0 = sim.energy()
     kinetic0 = sim.vehicle.kinetic_energy()
     energy = [e0]
@@ -192,7 +192,7 @@ def test_coasting_vehicle_never_gains_energy(terrain_name: str) -> None:
     assert rise[k] <= energy_tolerance(e0), \
         f"energy rose {rise[k]:.4g} J above its running minimum at t = {k * PHYSICS_DT:.3f} s (E0 = {e0:.1f} J)"
     assert e[-1] < e0 - 0.2 * kinetic0, f"lost only {e0 - e[-1]:.1f} J of {kinetic0:.1f} J kinetic energy"
-    assert v[-1] < 0.9 * 3.0, f"did not slow down: {v[-1]:.3f} m/s after 8 s"
+    assert v[-1] < 0.9 * 6.0, f"did not slow down: {v[-1]:.3f} m/s after 8 s"
 
 
 def test_vehicle_coasting_to_rest_gains_no_energy_counting_contact_elasticity() -> None:
@@ -231,7 +231,7 @@ def test_left_and_right_wheels_agree_on_a_symmetric_course(terrain_name: str) ->
     carry the same load, sink the same and slip the same (to 1e-9 relative)."""
     sim = make_sim(terrain_name)
     for _ in range(3 * STEPS_PER_S):
-        sim.step(np.full(N_WHEELS, 1500.0))
+        sim.step(np.full(N_WHEELS, 2500.0))
     assert sim.speed > 1.0, f"the vehicle hardly moved ({sim.speed:.3g} m/s)"
     for name, values in (("load", sim.wheel_load), ("sinkage", sim.wheel_sinkage), ("slip", sim.wheel_slip),
                          ("tire deflection", sim.tire_deflection), ("spin", sim.wheel_spin)):
@@ -249,18 +249,19 @@ def test_rear_axles_run_in_the_front_axles_ruts() -> None:
     (below the surface they meet) and meet less motion resistance than the front
     wheels, and the track memory holds the ruts under the path.
 
-    Constant 1500 N m per wheel on dry sand for 30 m (about 7 s); sinkage and
-    resistance averaged over the last second of control steps (by then the engine
-    power cap holds the applied torque near 1.2 kN m at 9.4 m/s). Measured: front
-    sinkage 104 mm and resistance 1.38 kN per wheel; the rear axles 16, 14 and 14 mm
-    (ratio 0.15-0.13) and 60, 35 and 27 N.
+    Constant 2500 N m per wheel on dry sand for 30 m (about 6 s); sinkage and motion
+    resistance (compaction and bulldozing) averaged over the last second of control
+    steps (by then the engine power cap holds the applied torque near 1.3 kN m at
+    8.9 m/s). Measured: front sinkage 105 mm and resistance 2.86 kN per wheel; the rear
+    axles 18, 17 and 17 mm (ratio 0.18-0.16) and 224, 190 and 181 N (the lossy
+    reloading and the bulldozing of their ruts: not zero, as a loss-free reload was).
     """
     sim = make_sim("dry_sand")
     sinkage, resistance = [], []
     for _ in range(20 * STEPS_PER_S):
-        sim.step(np.full(N_WHEELS, 1500.0))
+        sim.step(np.full(N_WHEELS, 2500.0))
         sinkage.append(sim.wheel_sinkage.copy())
-        resistance.append(sim.rolling_resistance_force.copy())
+        resistance.append(sim.motion_resistance.copy())
         if sim.position >= 30.0:
             break
     assert sim.position >= 20.0, f"drove only {sim.position:.2f} m"
@@ -270,12 +271,13 @@ def test_rear_axles_run_in_the_front_axles_ruts() -> None:
     for axle in range(1, N_AXLES):
         assert np.all(z[axle] < z[0]), f"axle {axle} sinks {z[axle]} m, the front axle {z[0]} m"
         assert np.all(r[axle] < r[0]), f"axle {axle} resistance {r[axle]} N, the front axle {r[0]} N"
+        assert np.all(r[axle] > 0.01 * r[0]), f"axle {axle} meets no resistance in the rut ({r[axle]} N)"
     c = sim.course
     rear_start = -sim.vehicle_params.axle_stations[-1]
     # A cell is written when a wheel centre leaves it, at the next substep: stop short of
     # the front axle by more than one substep of travel (about 5 cm at 9 m/s).
     travelled = slice(c.cell_index(rear_start + 0.1), c.cell_index(sim.position - 0.25))
-    comp = sim.memory.compaction[:, travelled]
+    comp = sim.memory.compaction[:2, travelled]  # the wheel tracks (track 2 is the belly's strip)
     assert np.all(comp > 0.0), \
         f"{int(np.sum(comp <= 0.0))} travelled cells hold no compaction (of {comp.size})"
     ahead = sim.memory.compaction[:, c.cell_index(sim.position + 1.0):]
@@ -285,20 +287,31 @@ def test_rear_axles_run_in_the_front_axles_ruts() -> None:
 # --------------------------------------------------------------------------- grade
 
 
-def test_unpowered_vehicle_rolls_back_on_a_grade() -> None:
-    """Grade: with zero torque the vehicle rolls back down a 10 deg dry-sand slope, no
-    faster than gravity alone would take it (soil resistance only brakes), while on
-    level ground it does not move."""
-    grade = math.radians(10.0)
-    level = make_sim("dry_sand")
-    slope = make_sim("dry_sand", grade=grade)
-    x_level, x_slope = level.position, slope.position
-    v_slope = slope.speed
+@pytest.mark.parametrize(("model", "holds", "rolls"), [(ModelParams(), 10.0, 20.0), (ModelParams.paper(), None, 10.0)],
+                         ids=["extended", "paper"])
+def test_unpowered_vehicle_on_a_grade(model: ModelParams, holds: float | None, rolls: float) -> None:
+    """Grade: with zero torque the vehicle rolls back down a steep dry-sand slope, no faster than
+    gravity alone would take it (soil resistance only brakes), while on level ground it does not
+    move. With the model's full motion resistance (bulldozing and compaction out of the static
+    sinkage, about 0.2 of the weight per wheel at the start) it stays put on 10 deg and rolls
+    back on 20 deg; the paper's model, with less than half that resistance, rolls back on 10 deg."""
+    level = make_sim("dry_sand", model=model)
+    x_level = level.position
     for _ in range(2 * STEPS_PER_S):
         level.step(np.zeros(N_WHEELS))
-        slope.step(np.zeros(N_WHEELS))
     assert abs(level.position - x_level) < 0.01, f"level ground: moved {level.position - x_level:.4g} m"
-    assert slope.position < x_slope - 1.0, f"10 deg slope: moved {slope.position - x_slope:.4g} m in 2 s"
+    if holds is not None:
+        sim = make_sim("dry_sand", grade=math.radians(holds), model=model)
+        x0 = sim.position
+        for _ in range(2 * STEPS_PER_S):
+            sim.step(np.zeros(N_WHEELS))
+        assert abs(sim.position - x0) < 0.5, f"{holds:g} deg slope: moved {sim.position - x0:.4g} m in 2 s"
+    grade = math.radians(rolls)
+    slope = make_sim("dry_sand", grade=grade, model=model)
+    x_slope, v_slope = slope.position, slope.speed
+    for _ in range(2 * STEPS_PER_S):
+        slope.step(np.zeros(N_WHEELS))
+    assert slope.position < x_slope - 1.0, f"{rolls:g} deg slope: moved {slope.position - x_slope:.4g} m in 2 s"
     assert slope.speed < 0.0
     accel = (slope.speed - v_slope) / 2.0
     assert -G * math.sin(grade) < accel < 0.0, \
@@ -337,7 +350,7 @@ def test_identical_simulations_are_bit_identical() -> None:
     """Determinism: two simulations built identically and driven by the same torque
     sequence give bit-identical states, and so does a reset one replaying it."""
     rng = np.random.default_rng(7)
-    torques = rng.uniform(-500.0, 3000.0, size=(60, N_WHEELS))
+    torques = rng.uniform(1500.0, 3000.0, size=(60, N_WHEELS))
     a = make_sim("dry_sand")
     b = make_sim("dry_sand")
 
@@ -450,3 +463,72 @@ def test_compiled_stepping_equals_stepping_from_python() -> None:
         assert np.array_equal(a.vehicle.state, b.vehicle.state)
     assert np.array_equal(a.out, b.out) and np.array_equal(a.memory.compaction, b.memory.compaction)
     assert a.time == b.time and a.energy_drive == b.energy_drive
+
+
+# --------------------------------------------------------------------------- motion resistance and dig-in
+
+
+def test_coast_down_resistance_is_that_of_loose_sand() -> None:
+    """Coast-down on dry sand at 28 klb from 10 m/s, zero torque: the motion resistance (from the
+    deceleration over the first 2 s) is 0.06-0.20 of the weight, the handbook range for pneumatic
+    tires on loose sand, and every rear axle meets some of it in the ruts of the one ahead."""
+    sim = make_sim("dry_sand")
+    sim.set_speed(10.0)
+    v0 = sim.speed
+    rear = []
+    for _ in range(2 * STEPS_PER_S):
+        sim.step(np.zeros(N_WHEELS))
+        rear.append(sim.motion_resistance.reshape(N_AXLES, 2)[1:].copy())
+    ratio = (v0 - sim.speed) / 2.0 / G
+    assert 0.06 <= ratio <= 0.20, f"motion resistance {ratio:.3f} of the weight"
+    assert np.all(np.mean(rear, axis=0) > 50.0), np.mean(rear, axis=0)
+    paper = make_sim("dry_sand", model=ModelParams.paper())
+    paper.set_speed(10.0)
+    for _ in range(2 * STEPS_PER_S):
+        paper.step(np.zeros(N_WHEELS))
+    assert (10.0 - paper.speed) / 2.0 / G < 0.06  # the paper's model: a third of the handbook's
+
+
+def test_full_power_on_dry_sand_stays_below_the_road_top_speed() -> None:
+    """Full torque (power-capped at 205 kW) on level dry sand from 10 m/s, with the drive's top-speed
+    governor off: after 120 s the vehicle has settled below the LAV-25's road top speed of 100 km/h,
+    held there by the soil's resistance."""
+    long = terrain.Course.uniform(config.load_terrain("dry_sand"), length=3000)
+    sim = Simulation(replace(config.load_vehicle(gvw_klb=28), top_speed=0.0), long, SimulationParams())
+    sim.set_speed(10.0)
+    speeds = []
+    for k in range(120 * STEPS_PER_S):
+        sim.step(np.full(N_WHEELS, 3000.0))
+        if k % STEPS_PER_S == 0:
+            speeds.append(sim.speed)
+    assert speeds[-1] < 100.0 / 3.6, f"{speeds[-1]:.1f} m/s on dry sand"
+    assert abs(speeds[-1] - speeds[-11]) < 0.5, f"still accelerating: {speeds[-11]:.2f} -> {speeds[-1]:.2f} m/s"
+
+
+def test_a_stopped_wheel_meets_the_soil_ahead() -> None:
+    """Standstill after driving forward: each front wheel's sinkage is measured from the surface ahead
+    (virgin soil), not from an average with its own rut behind, so it equals its depth below the
+    original surface (before: 78 mm against a depth of 113 mm), and it meets the resistance of
+    climbing out of its hole when it starts again."""
+    sim = make_sim("dry_sand")
+    for _ in range(2 * STEPS_PER_S):
+        sim.step(np.full(N_WHEELS, 2500.0))
+    for _ in range(6 * STEPS_PER_S):
+        sim.step(np.zeros(N_WHEELS))
+    assert abs(sim.speed) < 0.02 and sim.position > 2.0
+    front = slice(0, 2)
+    np.testing.assert_allclose(sim.wheel_sinkage[front], sim.wheel_depth[front], rtol=0.02)
+    assert np.all(sim.wheel_depth[front] > 0.09)
+
+
+def test_belly_carries_a_vehicle_the_wheels_cannot() -> None:
+    """Snow cannot carry the 24 klb LAV on its wheels: they sink to their axles and the hull's belly
+    meets the soil; settled, the wheels and the belly together carry the weight (static equilibrium).
+    Without the hull contact the hull would pass into the soil."""
+    sim = make_sim("snow", gvw_klb=24)
+    weight = sim.vehicle_params.gross_mass * G
+    assert sim.belly_load > 0.2 * weight
+    assert float(np.sum(sim.wheel_load) + sim.belly_load) == pytest.approx(weight, rel=0.01)
+    assert np.all(sim.wheel_depth > 0.9 * sim.vehicle_params.tire.radius)
+    off = make_sim("snow", gvw_klb=24, model=ModelParams(hull_contact=False))
+    assert off.belly_load == 0.0 and off.hull[1] < sim.hull[1] - 0.05

@@ -7,6 +7,11 @@
 #     default, not a measurement. Wong (Theory of Ground Vehicles, ch. 2, repetitive
 #     normal loading) reports k_0 ~ 0 and A_u of order 1e5..5e5 kN/m^4 for mineral soils;
 #     the value here sits in that range. Override it when rebound tests are available.
+#   unit_weight_kn_per_m3 (for the bulldozing resistance): moist sandy loam (typical 15-18 kN/m^3); documented default
+#   slip_sinkage (kappa, depth dug out per metre slipped, docs/model.md sec. 4): documented
+#     default for the soil class 'loam', see docs/model.md sec. 4 for its calibration
+#   reload_loss (share of the elastic rebound a reloading pass does not recover,
+#     docs/model.md sec. 5): documented default for the soil class 'loam'
 name: rubicon_sandy_loam
 description: "Rubicon sandy loam"
 n: 0.66                    # sinkage exponent [-]
@@ -17,3 +22,6 @@ friction_angle_deg: 29.8   # angle of internal shearing resistance [deg]
 shear_modulus_m: 0.015   # Janosi-Hanamoto shear deformation modulus K [m]
 k_0_kn: 0            # unloading stiffness at zero sinkage [kN/m^3]
 A_u_kn: 1.0e5            # growth of unloading stiffness with sinkage [kN/m^4]
+unit_weight_kn_per_m3: 16.0   # bulk unit weight gamma [kN/m^3]
+slip_sinkage: 0.025   # slip-sinkage coefficient kappa [-]
+reload_loss: 0.25   # share of the rebound lost per reloading pass [-]

@@ -8,6 +8,11 @@
 #     normal loading) reports k_0 ~ 0 and A_u of order 1e5..5e5 kN/m^4 for mineral soils;
 #     snow is far softer in unloading, so a tenth of that range is taken. Override it
 #     when rebound tests are available.
+#   unit_weight_kn_per_m3 (for the bulldozing resistance): settled snow, 0.25 t/m^3 (fresh 1-2, settled 2-4 kN/m^3); documented default
+#   slip_sinkage (kappa, depth dug out per metre slipped, docs/model.md sec. 4): documented
+#     default for the soil class 'snow', see docs/model.md sec. 4 for its calibration
+#   reload_loss (share of the elastic rebound a reloading pass does not recover,
+#     docs/model.md sec. 5): documented default for the soil class 'snow'
 name: snow
 description: "Snow (US)"
 n: 1.6                    # sinkage exponent [-]
@@ -18,3 +23,6 @@ friction_angle_deg: 19.7   # angle of internal shearing resistance [deg]
 shear_modulus_m: 0.040   # Janosi-Hanamoto shear deformation modulus K [m]
 k_0_kn: 0            # unloading stiffness at zero sinkage [kN/m^3]
 A_u_kn: 3.0e4            # growth of unloading stiffness with sinkage [kN/m^4]
+unit_weight_kn_per_m3: 2.5   # bulk unit weight gamma [kN/m^3]
+slip_sinkage: 0.05   # slip-sinkage coefficient kappa [-]
+reload_loss: 0.3   # share of the rebound lost per reloading pass [-]

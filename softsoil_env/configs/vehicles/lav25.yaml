@@ -14,6 +14,19 @@
 #     (MODEL.md: 1.2-1.5 Hz): k = m_s (2 pi f)^2 with m_s ~ 1400 kg; damping ratio ~0.25.
 #   suspension_travel_m: estimate, +/-0.20 m to the bump and rebound stops.
 #   hull_length_m, hull_height_m: drawing only (LAV-25 length 6.4 m).
+#   ground_clearance_m: LAV-25 ground clearance, 0.50 m (public data sheets): the belly's
+#     height above a hard road. When the wheels sink past it the belly meets the soil.
+#   belly_width_m: the flat underside between the wheel tracks (LAV-25 width 2.5 m, track
+#     about 2.2 m, less the tires): 1.5 m, documented estimate.
+#   belly_front_overhang_m, belly_rear_overhang_m: the flat belly runs 0.3 m past the first
+#     and last axles before the hull's bow and stern rise; documented estimate.
+#   belly_damping_kns_per_m3: damping of the belly's soil contact per unit area, about a
+#     third of critical for the sprung mass on dry sand; documented default.
+#   top_speed_kmh: LAV-25 road top speed, 100 km/h (public data sheets): the gearing and
+#     governor cap the wheels' rim speed there (the drive torque fades out over the last 5 %).
+#   drag_area_m2: aerodynamic C_d A: a box-shaped hull of about 2.5 m x 2.7 m frontal area
+#     (6.8 m^2) with C_d about 0.8, documented estimate (Wong, Theory of Ground Vehicles,
+#     ch. 3: C_d 0.6-1.0 for trucks and buses).
 name: lav25
 gvw_klb: 28
 axle_stations_m: [0.0, 1.10, 2.44, 3.475]
@@ -28,6 +41,13 @@ suspension_travel_m: 0.20
 spring_length_m: 0.5
 hull_length_m: 6.4
 hull_height_m: 1.6
+ground_clearance_m: 0.50
+belly_width_m: 1.5
+belly_front_overhang_m: 0.3
+belly_rear_overhang_m: 0.3
+belly_damping_kns_per_m3: 30
+top_speed_kmh: 100
+drag_area_m2: 5.4
 tire: lav_11.00-16
 # engine_power_kw: LAV-25's Detroit Diesel 6V53T, 275 hp (205 kW), public data sheets.
 #   It caps the wheel torques at speed (power shared equally by the eight wheels);
