@@ -38,8 +38,9 @@ deviation over episodes of each metric, the number of episodes with any excess s
 (so that a mean of "0.00 s" is not a rounded 0.0025), and the immobilised and
 reached-goal rates.
 Figures: ``distance.png`` (mean distance per policy, error bars one standard
-deviation) and ``trace.png`` (hull speed and mean ``|slip|`` against time in the first
-episode of each policy).
+deviation) and ``trace.png`` (position, hull speed, mean ``|slip|`` and the deepest
+wheel's depth below the original surface against time in the first episode of each
+policy: a wheel digging in shows there).
 
 Bad input (an unknown policy or env id, a model directory without its files, fewer
 than one episode, a bad ``--env-kwargs``) prints one ``evaluate: error: ...`` line to
@@ -259,6 +260,10 @@ class Episode:
     time_s: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     speed_mps: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
     trace_mean_abs_slip: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    trace_position_m: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    trace_max_depth_m: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
+    """Deepest wheel's lowest point below the original surface [m], per step."""
+    trace_belly_load_N: FloatArray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     def row(self) -> dict[str, Any]:
         """The CSV row (:data:`EPISODE_COLUMNS`); NaN written empty."""
@@ -279,6 +284,8 @@ def run_episode(env: gym.Env[Any, Any], policy: Policy, seed: int, label: str, e
     policy.reset(seed)
     start_terrain, gvw = str(info.get("terrain", "")), float(info.get("gvw_klb", math.nan))
     t, v, s = [float(info["time_s"])], [float(info["speed_mps"])], [float(np.mean(np.abs(info["slip"])))]
+    x, depth = [float(info["position_m"])], [float(np.max(info.get("depth_m", 0.0)))]
+    belly = [float(info.get("belly_load_N", 0.0))]
     slip_sum, n_steps, excess_steps, ret = 0.0, 0, 0, 0.0
     end_reason = "time_limit"
     while True:
@@ -294,10 +301,13 @@ def run_episode(env: gym.Env[Any, Any], policy: Policy, seed: int, label: str, e
         t.append(float(info["time_s"]))
         v.append(float(info["speed_mps"]))
         s.append(float(np.mean(abs_slip)))
+        x.append(float(info["position_m"]))
+        depth.append(float(np.max(info.get("depth_m", 0.0))))
+        belly.append(float(info.get("belly_load_N", 0.0)))
         if terminated or truncated:
             if terminated:
-                end_reason = next((k for k in ("reached_goal", "immobilised", "pitched_over") if info.get(k)),
-                                  "terminated")
+                end_reason = next((k for k in ("reached_goal", "immobilised", "pitched_over", "left_course")
+                                   if info.get(k)), "terminated")
             break
     distance, duration = float(info["position_m"]), float(info["time_s"])
     energy = float(info["drive_energy_J"])
@@ -307,7 +317,8 @@ def run_episode(env: gym.Env[Any, Any], policy: Policy, seed: int, label: str, e
                    energy_per_m_J=energy / distance if distance >= MIN_DISTANCE_FOR_ENERGY else math.nan,
                    immobilised=bool(info.get("immobilised", False)), reached_goal=bool(info.get("reached_goal", False)),
                    episode_return=ret, gvw_klb=gvw, start_terrain=start_terrain,
-                   time_s=np.array(t), speed_mps=np.array(v), trace_mean_abs_slip=np.array(s))
+                   time_s=np.array(t), speed_mps=np.array(v), trace_mean_abs_slip=np.array(s),
+                   trace_position_m=np.array(x), trace_max_depth_m=np.array(depth), trace_belly_load_N=np.array(belly))
 
 
 def check_episodes(episodes: Any) -> int:
@@ -441,17 +452,23 @@ def plot_distance(summary: Sequence[Mapping[str, Any]], path: Path, title: str) 
 
 
 def plot_traces(episodes: Sequence[Episode], path: Path, slip_threshold: float, title: str) -> None:
-    """Hull speed and mean |slip| against time in the first episode of each policy."""
-    fig, axes = _new_figure(2, (9.0, 3.5))
+    """Position, hull speed, mean |slip| and the deepest wheel's depth against time in the first
+    episode of each policy (the depth shows a wheel digging in)."""
+    fig, axes = _new_figure(4, (9.0, 3.0))
     firsts = [e for e in episodes if e.episode == min(x.episode for x in episodes if x.policy == e.policy)]
     for i, e in enumerate(firsts):
         kw = {"color": f"C{i % 10}", "lw": 1.2, "label": f"{e.policy} ({e.end_reason}, {e.distance_m:.0f} m)"}
-        axes[0].plot(e.time_s, e.speed_mps, **kw)
-        axes[1].plot(e.time_s, 100 * e.trace_mean_abs_slip, **kw)
-    axes[1].axhline(100 * slip_threshold, color="0.4", ls="--", lw=0.9, label=f"env slip threshold "
+        axes[0].plot(e.time_s, e.trace_position_m, **kw)
+        axes[1].plot(e.time_s, e.speed_mps, **kw)
+        axes[2].plot(e.time_s, 100 * e.trace_mean_abs_slip, **kw)
+        axes[3].plot(e.time_s, 1e3 * e.trace_max_depth_m, **kw)
+    axes[2].axhline(100 * slip_threshold, color="0.4", ls="--", lw=0.9, label=f"env slip threshold "
                                                                             f"({100 * slip_threshold:g} %)")
-    axes[0].set_ylabel("hull speed [m/s]")
-    axes[1].set_ylabel("mean |slip| over wheels [%]")
+    axes[0].set_ylabel("position [m]")
+    axes[1].set_ylabel("hull speed [m/s]")
+    axes[2].set_ylabel("mean |slip| over wheels [%]")
+    axes[3].set_ylabel("deepest wheel below\nthe original surface [mm]")
+    axes[3].invert_yaxis()
     for ax in axes:
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)

@@ -50,7 +50,7 @@ from tqdm import tqdm
 
 from agents.common import CliParser, cli_error
 from softsoil_env import config
-from softsoil_env.params import ParameterError, TerrainParams
+from softsoil_env.params import ModelParams, ParameterError, TerrainParams
 from softsoil_env.profiles import PaperScenario, TorqueProfile, profile_from_spec
 from softsoil_env.simulation import SimulationParams
 from softsoil_env.study import Trace, run_profile
@@ -75,7 +75,7 @@ LEFT_WHEELS = (0, 2, 4, 6)
 CSV_NAME = "paper_study.csv"
 NPZ_NAME = "paper_study_runs.npz"
 COLUMNS = ("terrain", "gvw_klb", "dp_over_gvw", "drawbar_pull_N", "speed_at_40s_mps", "mean_sinkage_m",
-           "mean_tire_deflection_m", "mean_slip")
+           "mean_tire_deflection_m", "mean_slip", "mean_slip_unloaded", "mean_tractive_efficiency")
 FIGURES = ("fig12_torque.png", "fig13_drawbar_pull_per_tire.png", "fig14_tire_speeds.png", "fig15_dp_over_gvw.png",
            "fig16_drawbar_pull.png", "fig17_speed.png", "fig18_sinkage_deflection.png")
 MOVING_SPEED = 0.05
@@ -126,7 +126,8 @@ class Run:
         return {"terrain": self.terrain, "gvw_klb": self.gvw_klb, "dp_over_gvw": s["dp_over_gvw"],
                 "drawbar_pull_N": s["drawbar_pull_N"], "speed_at_40s_mps": s["speed_at_end_mps"],
                 "mean_sinkage_m": s["mean_sinkage_m"], "mean_tire_deflection_m": s["mean_tire_deflection_m"],
-                "mean_slip": s["mean_slip"]}
+                "mean_slip": s["mean_slip"], "mean_slip_unloaded": s["mean_slip_unloaded"],
+                "mean_tractive_efficiency": s["mean_tractive_efficiency"]}
 
 
 def steady_window(scenario: PaperScenario, duration: float) -> tuple[float, float]:
@@ -155,7 +156,7 @@ def _unique(values: Sequence[T]) -> list[T]:
 def plan_study(scenario: str = DEFAULT_SCENARIO, terrains: Sequence[str] | None = None,
                gvw_klb: Sequence[float] | None = None, profile: str = "stepped", duration: float | None = None,
                physics_dt: float | None = None, course_length: float = DEFAULT_COURSE_LENGTH,
-               vehicle: str = DEFAULT_VEHICLE) -> StudyPlan:
+               vehicle: str = DEFAULT_VEHICLE, model: ModelParams | None = None) -> StudyPlan:
     """Load and check every input of a study before anything runs.
 
     Raises:
@@ -184,7 +185,7 @@ def plan_study(scenario: str = DEFAULT_SCENARIO, terrains: Sequence[str] | None 
         raise StudyError(f"--physics-dt {physics_dt!r}: expected a finite step > 0 s")
     try:
         params = SimulationParams() if physics_dt is None else SimulationParams(physics_dt=physics_dt)
-        params = replace(params, settle_time=sc.settle_time)
+        params = replace(params, settle_time=sc.settle_time, model=model or ModelParams())
     except ParameterError as err:
         raise StudyError(f"--physics-dt {physics_dt!r}: {err}") from None
 
@@ -263,11 +264,12 @@ def write_npz(runs: Sequence[Run], path: Path) -> None:
 def format_table(runs: Sequence[Run]) -> str:
     """The results as an aligned text table."""
     head = ("terrain", "GVW [klb]", "DP/GVW [-]", "DP [kN]", "speed at end [m/s]", "distance [m]",
-            "sinkage [mm]", "tire defl. [mm]", "slip [%]")
+            "sinkage [mm]", "tire defl. [mm]", "slip [%]", "slip, unloaded r [%]", "tractive eff. [-]")
     rows = [(r.terrain, f"{r.gvw_klb:g}", f"{r.summary['dp_over_gvw']:.4f}", f"{r.summary['drawbar_pull_N'] / 1e3:.2f}",
              f"{r.summary['speed_at_end_mps']:.2f}", f"{r.summary['distance_m']:.1f}",
              f"{r.summary['mean_sinkage_m'] * 1e3:.1f}", f"{r.summary['mean_tire_deflection_m'] * 1e3:.1f}",
-             f"{r.summary['mean_slip'] * 100:.2f}") for r in runs]
+             f"{r.summary['mean_slip'] * 100:.2f}", f"{r.summary['mean_slip_unloaded'] * 100:.2f}",
+             f"{r.summary['mean_tractive_efficiency']:.3f}") for r in runs]
     widths = [max(len(h), *(len(row[c]) for row in rows)) for c, h in enumerate(head)]
     lines = ["  ".join(h.ljust(wd) if c == 0 else h.rjust(wd) for c, (h, wd) in enumerate(zip(head, widths)))]
     lines += ["  ".join(v.ljust(wd) if c == 0 else v.rjust(wd) for c, (v, wd) in enumerate(zip(row, widths)))
@@ -483,6 +485,9 @@ def _parser() -> argparse.ArgumentParser:
                         f"{SimulationParams().control_dt:g} s control step")
     p.add_argument("--course-length", type=float, default=DEFAULT_COURSE_LENGTH, metavar="M",
                    help=f"length of the uniform course [m] (default {DEFAULT_COURSE_LENGTH:g})")
+    p.add_argument("--paper-model", action="store_true",
+                   help="the reference paper's soil-tire model: no slip-sinkage, bulldozing, lossy reloading, "
+                        "deflection-dependent hysteresis, rim stop, arc kinematics or hull contact")
     return p
 
 
@@ -498,7 +503,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         plan = plan_study(scenario=args.scenario, terrains=args.terrain, gvw_klb=args.gvw_klb,
                           profile=args.profile, duration=args.duration, physics_dt=args.physics_dt,
-                          course_length=args.course_length)
+                          course_length=args.course_length,
+                          model=ModelParams.paper() if args.paper_model else None)
     except StudyError as err:
         return cli_error(PROG, str(err))
     out: Path = args.out

@@ -12,6 +12,11 @@ error against the reference:
 * ``mean_slip``: slip averaged over the same window (reported, not judged: at 1-2 %
   a small absolute difference is a large relative one).
 
+and a dig-in case, ``dig_in`` (28 klb on an 8 deg dry-sand slope, full torque from rest
+for 10 s after a 4 s settle: the wheels spin and dig in, ``docs/model.md`` sec. 4),
+reported, not judged: wheels falling into their own holes make it sensitive to the
+step (the outcome, immobilised and dug in, is the same at every step tried).
+
 The default step (:class:`~softsoil_env.simulation.SimulationParams`) must keep the
 judged figures within 1 % of the reference; ``--check`` exits non-zero otherwise.
 """
@@ -19,9 +24,11 @@ judged figures within 1 % of the reference; ``--check`` exits non-zero otherwise
 from __future__ import annotations
 
 import argparse
+import math
 from dataclasses import dataclass, replace
 
 from . import config
+from .profiles import ConstantTorque
 from .simulation import SimulationParams
 from .study import run_profile
 from .terrain import Course
@@ -29,6 +36,9 @@ from .terrain import Course
 JUDGED = ("distance_m", "speed_at_end_mps", "dp_over_gvw", "mean_sinkage_m")
 REPORTED = (*JUDGED, "mean_slip")
 TOLERANCE = 0.01
+DIG_IN = "dig_in"
+"""The dig-in case: 8 deg dry sand, full torque (3000 N m per wheel) from rest."""
+DIG_IN_JUDGED: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -46,7 +56,14 @@ class Setting:
 
 
 def run(terrain: str, setting: Setting, gvw_klb: float = 28.0) -> dict[str, float]:
-    """The stepped-torque run on ``terrain`` with ``setting``; its summary figures."""
+    """The stepped-torque run on ``terrain`` (or the :data:`DIG_IN` case) with ``setting``; its summary figures."""
+    if terrain == DIG_IN:
+        vehicle = config.load_vehicle(gvw_klb=gvw_klb)
+        course = Course.uniform(config.load_terrain("dry_sand"), length=300.0)
+        params = replace(SimulationParams(), physics_dt=setting.physics_dt, solver_iterations=setting.solver_iterations,
+                         grade=math.radians(8.0))
+        trace = run_profile(vehicle, course, ConstantTorque(3000.0), 14.0, settle_time=4.0, params=params)
+        return trace.summary(5.0, 14.0)
     sc = config.load_scenario("paper_stepped")
     vehicle = config.load_vehicle(gvw_klb=gvw_klb)
     course = Course.uniform(config.load_terrain(terrain), length=1000.0)
@@ -74,7 +91,8 @@ def relative_error(value: float, ref: float) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--terrain", nargs="+", default=["dry_sand", "lean_clay"])
+    ap.add_argument("--terrain", nargs="+", default=["dry_sand", "lean_clay", DIG_IN],
+                    help=f"terrains of the stepped-torque run, and '{DIG_IN}' (default: dry_sand lean_clay {DIG_IN})")
     ap.add_argument("--dt-ms", nargs="+", type=float, default=[10.0, 5.0, 2.5], help="physics steps under test [ms]")
     ap.add_argument("--iterations", nargs="+", type=int, default=[5, 10, 20], help="solver iterations under test")
     ap.add_argument("--check", action="store_true", help="exit 1 unless the default step is within 1 %%")
@@ -86,19 +104,20 @@ def main(argv: list[str] | None = None) -> int:
     if base not in settings:
         settings.append(base)
     results = study(tuple(args.terrain), settings, reference)
-    print(f"reference: {reference.label}; default: {base.label}; judged: {', '.join(JUDGED)} (within "
-          f"{TOLERANCE:.0%})")
+    print(f"reference: {reference.label}; default: {base.label}; judged within {TOLERANCE:.0%}")
     worst_default = 0.0
     for t, rows in results.items():
         ref = rows["reference"]
-        print(f"\n{t} (28 klb, stepped torque, 40 s)")
+        judged = DIG_IN_JUDGED if t == DIG_IN else JUDGED
+        title = "28 klb, 8 deg dry sand, full torque from rest, 10 s" if t == DIG_IN else "28 klb, stepped torque, 40 s"
+        print(f"\n{t} ({title}; judged: {', '.join(judged) or 'none, reported only'})")
         print(f"{'setting':<22}" + "".join(f"{k:>18}" for k in REPORTED) + f"{'max error':>11}")
         print(f"{'reference':<22}" + "".join(f"{ref[k]:>18.5g}" for k in REPORTED))
         for label, r in rows.items():
             if label == "reference":
                 continue
             errs = [relative_error(r[k], ref[k]) for k in REPORTED]
-            worst = max(errs[: len(JUDGED)])
+            worst = max((e for k, e in zip(REPORTED, errs) if k in judged), default=0.0)
             if label == base.label:
                 worst_default = max(worst_default, worst)
             cells = "".join(f"{r[k]:>11.5g} {e:>5.1%}" for k, e in zip(REPORTED, errs))

@@ -86,8 +86,9 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     * terminated, ``info["reached_goal"]``: the first axle passes the course's end;
     * terminated, ``info["immobilised"]``: the vehicle advanced less than
-      ``stuck_distance`` in the last ``stuck_time`` s (after ``stuck_min_time`` s, 10 by
-      default: the paper's stepped torque barely moves the vehicle before 9 s), or
+      ``stuck_distance`` in the last ``stuck_time`` s (after ``stuck_min_time`` s, 20 by
+      default: on dry sand the paper's stepped torque only breaks the vehicle out of its
+      static sinkage at its fourth step, 19 s into the episode), or
       its wheels sank past ``stuck_depth`` of the tire radius (high-centred);
     * terminated, ``info["pitched_over"]``: ``|pitch| > pitch_limit``;
     * terminated, ``info["left_course"]``: a wheel's contact reached past either end of
@@ -138,7 +139,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  initial_speed: float | tuple[float, float] = 0.0, slip_threshold: float = 0.2,
                  slip_weight: float = 1.0, slip_penalty: str = "mean", energy_weight: float = 0.5,
                  progress_weight: float = 1.0,
-                 stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 10.0,
+                 stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 20.0,
                  stuck_depth: float = 0.9, pitch_limit_deg: float = 45.0, render_mode: str | None = None) -> None:
         if action_mode not in ACTION_MODES:
             raise ParameterError(f"action_mode = {action_mode!r}: expected one of {sorted(ACTION_MODES)}")

@@ -246,6 +246,10 @@ class ModelParams:
     hull_contact: bool = True
     """The hull's belly meets the soil (support and drag) when the wheels sink past the
     ground clearance; off: the hull passes through the soil."""
+    aerodynamic_drag: bool = True
+    """The hull's aerodynamic drag (the vehicle's ``drag_area``); off: none, as in the paper."""
+    top_speed_limit: bool = True
+    """The drive's road top speed (the vehicle's ``top_speed``); off: only the engine's power caps it."""
     arc_kinematics: bool = True
     """Bound the braking shear on the entry and exit arcs by their own kinematics (the
     Wong-Reece sliding of a rim that rolls, ``docs/model.md`` sec. 3), so the soil's
@@ -256,7 +260,8 @@ class ModelParams:
     def paper(cls, **changes: Any) -> ModelParams:
         """The reference paper's model: every extension of ``docs/model.md`` sec. 4-9 off."""
         off = dict(slip_sinkage=False, bulldozing=False, reload_hysteresis=False, deflection_hysteresis=False,
-                   rim_stop=False, hull_contact=False, arc_kinematics=False)
+                   rim_stop=False, hull_contact=False, aerodynamic_drag=False, top_speed_limit=False,
+                   arc_kinematics=False)
         return cls(**{**off, **changes})
 
     def __post_init__(self) -> None:
@@ -268,7 +273,7 @@ class ModelParams:
         _check("model", "shear_scale", self.shear_scale, 0.0, 10.0, lo_open=True, unit="[-]")
         _check("model", "stiffness_scale", self.stiffness_scale, 0.0, 100.0, lo_open=True, unit="[-]")
         for name in ("slip_sinkage", "bulldozing", "reload_hysteresis", "deflection_hysteresis", "rim_stop",
-                     "hull_contact", "arc_kinematics"):
+                     "hull_contact", "aerodynamic_drag", "top_speed_limit", "arc_kinematics"):
             if not isinstance(getattr(self, name), bool):
                 raise ParameterError(f"model.{name} = {getattr(self, name)!r}: expected true or false")
 

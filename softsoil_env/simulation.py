@@ -660,8 +660,8 @@ class Simulation:
         self._scalars[SC_BELLY_X1] = belly[2]
         self._scalars[SC_BELLY_W] = vehicle.belly_width if m.hull_contact else 0.0
         self._scalars[SC_BELLY_DAMP] = vehicle.belly_damping
-        self._scalars[SC_TOP_SPEED] = vehicle.top_speed
-        self._scalars[SC_DRAG] = 0.5 * AIR_DENSITY * vehicle.drag_area
+        self._scalars[SC_TOP_SPEED] = vehicle.top_speed if m.top_speed_limit else 0.0
+        self._scalars[SC_DRAG] = 0.5 * AIR_DENSITY * vehicle.drag_area if m.aerodynamic_drag else 0.0
         self.vehicle: Vehicle
         self.reset()
 

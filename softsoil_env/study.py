@@ -40,7 +40,13 @@ class Trace:
     drawbar_pull: FloatArray
     """DP = F - R per wheel [N]."""
     slip: FloatArray
-    """Slip per wheel [-]."""
+    """Slip per wheel against the effective radius r - delta [-]."""
+    slip_unloaded: FloatArray
+    """Slip per wheel against the unloaded radius, 1 - V / (w r) [-]."""
+    tractive_efficiency: FloatArray
+    """Tractive efficiency of the vehicle, sum DP V / sum T w (0 unpowered) [-], shape (steps,)."""
+    belly_load: FloatArray
+    """Soil force on the hull's belly [N], shape (steps,)."""
     sinkage: FloatArray
     """Sinkage per wheel below the surface it meets [m]."""
     depth: FloatArray
@@ -69,7 +75,9 @@ class Trace:
         meets (the rut of the wheels ahead, for the rear axles).
 
         ``drawbar_pull_N`` is the vehicle's drawbar pull: the sum over the eight wheels of
-        the paper's per-tire DP = F - R (eq. 4), averaged over the window.
+        the paper's per-tire DP = F - R (eq. 4, R with bulldozing), averaged over the
+        window. ``mean_slip`` is against the effective radius (the model's), and
+        ``mean_slip_unloaded`` against the unloaded radius (most published figures').
         """
         m = self.window(t0, t1)
         dp = float(np.mean(self.drawbar_pull[m].sum(axis=1)))
@@ -83,6 +91,8 @@ class Trace:
             "mean_sinkage_below_met_surface_m": float(np.mean(self.sinkage[m])),
             "mean_tire_deflection_m": float(np.mean(self.tire_deflection[m])),
             "mean_slip": float(np.mean(self.slip[m])),
+            "mean_slip_unloaded": float(np.mean(self.slip_unloaded[m])),
+            "mean_tractive_efficiency": float(np.mean(self.tractive_efficiency[m])),
         }
 
 
@@ -99,8 +109,9 @@ def run_profile(vehicle: VehicleParams, course: Course, profile: TorqueProfile, 
     sim = Simulation(vehicle, course, p, inflation_pressure=inflation_pressure)
     n = round((duration - settle_time) / p.control_dt)
     rows: dict[str, list[FloatArray | float]] = {k: [] for k in (
-        "time", "position", "speed", "pitch", "drive_torque", "drawbar_pull", "slip", "sinkage", "depth",
-        "tire_deflection", "load", "wheel_speed", "wheel_velocity")}
+        "time", "position", "speed", "pitch", "drive_torque", "drawbar_pull", "slip", "slip_unloaded",
+        "tractive_efficiency", "belly_load", "sinkage", "depth", "tire_deflection", "load", "wheel_speed",
+        "wheel_velocity")}
     t = settle_time
     for _ in range(n):
         sim.step(profile(t))
@@ -112,6 +123,9 @@ def run_profile(vehicle: VehicleParams, course: Course, profile: TorqueProfile, 
         rows["drive_torque"].append(sim.applied_torque.copy())
         rows["drawbar_pull"].append(sim.drawbar_pull.copy())
         rows["slip"].append(sim.wheel_slip.copy())
+        rows["slip_unloaded"].append(sim.wheel_slip_unloaded.copy())
+        rows["tractive_efficiency"].append(sim.vehicle_tractive_efficiency)
+        rows["belly_load"].append(sim.belly_load)
         rows["sinkage"].append(sim.wheel_sinkage.copy())
         rows["depth"].append(sim.wheel_depth.copy())
         rows["tire_deflection"].append(sim.tire_deflection.copy())

@@ -80,7 +80,7 @@ class RewardParams:
     """Immobilised when the vehicle advances less than ``stuck_distance`` in this time [s] ..."""
     stuck_distance: float = 0.1
     """... [m] ..."""
-    stuck_min_time: float = 10.0
+    stuck_min_time: float = 20.0
     """... after at least this long into the episode [s], or when sunk past ``stuck_depth``."""
     stuck_depth: float = 0.9
     """Mean wheel depth, as a fraction of the tire radius, that counts as high-centred [-]."""

@@ -126,7 +126,7 @@ def test_terminates_when_immobilised():
     env.reset(seed=0)
     term, trunc, info = _run(env, np.zeros(8, np.float32), 800)
     assert term and not trunc and info["immobilised"] and not info["reached_goal"]
-    assert info["time_s"] == pytest.approx(10.0, abs=0.06)  # the first check, at stuck_min_time
+    assert info["time_s"] == pytest.approx(20.0, abs=0.06)  # the first check, at stuck_min_time
 
 
 def test_terminates_when_sunk_high_centred():
