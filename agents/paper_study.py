@@ -2,7 +2,7 @@
 
 Every terrain of the scenario (``dry_sand``, ``lean_clay``) at every gross vehicle
 weight (24, 28, 32 klb), each driven for 40 s by the paper's stepped torque
-(MODEL.md section 6, scenario ``paper_stepped``) on a straight uniform course::
+(``docs/model.md`` sec. 9, scenario ``paper_stepped``) on a straight uniform course::
 
     python -m agents.paper_study --out DIR
     python -m agents.paper_study --out DIR --terrain dry_sand --gvw-klb 24 32 --duration 20

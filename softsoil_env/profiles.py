@@ -117,7 +117,7 @@ class PerWheel:
 
 @dataclass(frozen=True)
 class PaperScenario:
-    """The reference paper's stepped-torque experiment (MODEL.md section 6)."""
+    """The reference paper's stepped-torque experiment (``docs/model.md`` sec. 9)."""
 
     duration: float = 40.0
     """Whole run [s], settling included."""

@@ -128,7 +128,7 @@ def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive
                     out: FloatArray, extra: FloatArray, force: FloatArray) -> None:
     """Soil contact of every wheel for one substep, and the soil memory update.
 
-    How a wheel meets the soil memory (``docs/model.md``, sec. 3 and 4):
+    How a wheel meets the soil memory (``docs/model.md``, sec. 4 and 5):
 
     * the surface it enters is read at its entry point, a chord ``r sin(theta_1)``
       ahead of the centre in its direction of travel. That direction is a state that

@@ -2,7 +2,7 @@
 
 Pure numerics: no pymunk, no gymnasium. The formulation follows the GDLS-C "ST"
 model of the reference paper (stress shapes of its Fig. 2, force integrals of its
-eqs. 1-5) with the closed forms and soil laws of ``shared/design/MODEL.md``:
+eqs. 1-5) with the closed forms and soil laws of ``docs/model.md`` (sec. 2-7):
 
 * Angles are measured from the downward vertical through the wheel centre; the
   entry point C is at ``theta_1`` (ahead), the flat portion AB spans

@@ -3,7 +3,7 @@
 A :class:`Course` is a list of segments, each with its own terrain, laid along x from
 0 to ``length``. Each wheel track (left and right) is a 1D grid of cells along x; a
 cell holds the deepest compaction ``z_u`` that any wheel has pressed it to. Everything
-else follows from ``z_u`` and the cell's terrain (MODEL.md section 4):
+else follows from ``z_u`` and the cell's terrain (``docs/model.md`` sec. 5):
 
 * the surface left behind after elastic rebound: ``z_u - p_u / k_u`` (never above the
   original surface), with ``p_u = k z_u**n`` and ``k_u = k_0 + A_u z_u``;

@@ -210,7 +210,7 @@ def test_closed_forms_match_quadrature(model):
 
 
 def test_geometry_follows_definitions():
-    """Angles and depths follow MODEL.md sec. 2: theta_1 = acos(h/r), theta_c = acos((r-delta)/r), ...
+    """Angles and depths follow docs/model.md sec. 2: theta_1 = acos(h/r), theta_c = acos((r-delta)/r), ...
 
     Also penetration = sinkage + deflection, and theta_2 = acos((h + z_D)/r) clipped to
     [theta_c, theta_1] with z_D = rut - surface ahead.

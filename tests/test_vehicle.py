@@ -1,7 +1,7 @@
 """Physics checks of the planar 8x8 vehicle on soil (``vehicle`` + ``simulation``).
 
-Each test checks a property that follows from ``shared/design/MODEL.md`` (sections 4,
-5 and 7) and can fail: static equilibrium (the soil carries the weight, shared as the
+Each test checks a property that follows from ``docs/model.md`` (sections 5,
+7 and 8) and can fail: static equilibrium (the soil carries the weight, shared as the
 static spring forces say), no drift without torque, no free energy while coasting,
 left/right symmetry, the multi-pass effect of the rear axles running in the front
 axles' ruts, rolling back on a grade, the static spring closed form, determinism, and

@@ -1,5 +1,5 @@
 # The reference paper's stepped-torque experiment (its Fig. 12 and "Inputs for
-# Simulation"; MODEL.md section 6). The step times and heights are not legible in
+# Simulation"; docs/model.md sec. 9). The step times and heights are not legible in
 # the paper: the values below are our documented choice (five equal steps reaching
 # T_max at 28 s), everything else is from the paper's text.
 name: paper_stepped

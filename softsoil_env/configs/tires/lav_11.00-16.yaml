@@ -3,7 +3,7 @@
 # section height close to the width, so the unloaded diameter is about
 # 16 + 2 * 11 = 38 in (0.965 m, radius 0.483 m).
 # Inflation: the reference paper runs a low pressure on dry sand (for a long flat
-# portion) and a considerably higher one on lean clay; MODEL.md sec. 5 suggests
+# portion) and a considerably higher one on lean clay; docs/model.md sec. 6 uses
 # ~100 kPa for sand and ~350 kPa for clay. Other terrains use the default. These are
 # central-tire-inflation settings, documented defaults, not measurements.
 # Carcass pressure p_c = p_c0 + k_carcass * deflection: documented default of the

@@ -2,16 +2,17 @@
 # Sources and status of each number:
 #   gvw_klb: the reference paper studies 24, 28 and 32 klb; LAV-25 combat weight is
 #     about 28.4 klb (public data sheets). Select another with gvw_klb or mass_kg.
-#   axle_stations_m: MODEL.md section 5 (0, 1.10, 2.44, 3.475 m from the first axle).
+#   axle_stations_m: documented estimate of the LAV-25's axle spacing (0, 1.10, 2.44, 3.475 m
+#     from the first axle: 1.10, 1.34 and 1.035 m between axles).
 #   cg_station_m, cg_height_m: documented estimates (CG a little ahead of the axle
 #     centroid at 1.75 m; CG 0.55 m above the wheel centres).
 #   pitch_radius_of_gyration_m: estimate from a uniform 6.4 m x 1.6 m box, sqrt((L^2+H^2)/12) = 1.9 m,
 #     taken a little lower (1.8 m) for mass concentrated near the CG.
-#   wheel_mass_kg: MODEL.md section 5 (150-200 kg unsprung per wheel station).
+#   wheel_mass_kg: documented estimate (150-200 kg unsprung per wheel station).
 #   wheel_spin_inertia_kgm2: estimate, 11.00-16 tire and rim (~110 kg at radius of gyration
 #     0.38 m, 16 kg m^2) plus a share of hub, brake and driveline.
 #   suspension: a ride frequency near 1.3 Hz for the sprung mass per wheel at 28 klb
-#     (MODEL.md: 1.2-1.5 Hz): k = m_s (2 pi f)^2 with m_s ~ 1400 kg; damping ratio ~0.25.
+#     (1.2-1.5 Hz is usual for 8x8 wheeled vehicles): k = m_s (2 pi f)^2 with m_s ~ 1400 kg; damping ratio ~0.25.
 #   suspension_travel_m: estimate, +/-0.20 m to the bump and rebound stops.
 #   hull_length_m, hull_height_m: drawing only (LAV-25 length 6.4 m).
 #   ground_clearance_m: LAV-25 ground clearance, 0.50 m (public data sheets): the belly's
