@@ -18,7 +18,8 @@ Outputs (per terrain):
   slip figures use), drawbar_pull_N, thrust_N, rolling_resistance_N (compaction, the
   paper's eq. 2), bulldozing_N, torque_Nm (the soil's T_e), drive_torque_Nm (T_e plus
   the tire's hysteresis ``f_r(delta) W r``: what the axle supplies),
-  tractive_efficiency (``DP V / (T w)`` with that drive torque), sinkage_m (below the
+  tractive_efficiency (``DP V / (T w)`` with that drive torque, 0 where the wheel
+  delivers no pull), sinkage_m (below the
   surface met), dig_m (soil dug out under the wheel), tire_deflection_m, mode
   (``rigid``/``elastic``) and steady (``false`` where the wheel never reaches a steady
   state before it is sunk to its axle: at slip 1, V = 0, it digs on; the row is then
@@ -160,7 +161,7 @@ class Sweep:
     drive_torque: FloatArray
     """T_e plus the tire's hysteresis torque [N m]."""
     tractive_efficiency: FloatArray
-    """``DP V / (T w) = DP (1 - i) r_e / T`` with the drive torque; 0 at slip 1 [-]."""
+    """``DP V / (T w) = DP (1 - i) r_e / T`` with the drive torque; 0 at slip 1 and where DP <= 0 [-]."""
     sinkage: FloatArray
     dig: FloatArray
     """Soil dug out under the wheel at its steady state [m]."""
@@ -232,7 +233,7 @@ def run_sweep(rig: Rig, slips: npt.ArrayLike) -> Sweep:
     drive = rig.drive_torque(f)
     r_e = f.rolling_radius
     with np.errstate(divide="ignore", invalid="ignore"):
-        te = np.where(drive > 0.0, f.drawbar_pull * (1.0 - i) * r_e / drive, 0.0)
+        te = np.where((drive > 0.0) & (f.drawbar_pull > 0.0), f.drawbar_pull * (1.0 - i) * r_e / drive, 0.0)
     return Sweep(slip=i, slip_unloaded=1.0 - (1.0 - i) * r_e / rig.tire.radius, drawbar_pull=f.drawbar_pull,
                  thrust=f.thrust, rolling_resistance=f.rolling_resistance, bulldozing=f.bulldozing, torque=f.torque,
                  drive_torque=drive, tractive_efficiency=np.where(i < 1.0, te, 0.0), sinkage=f.sinkage, dig=shift,
@@ -473,8 +474,13 @@ def summarize(sw: Sweep, rig: Rig) -> list[str]:
         if s90 is not None:
             lines.append(f"  DP/W reaches 90 % of its peak ({0.9 * sw.drawbar_pull[k] / w:.3f}) at slip {s90:.3f}")
         last = sw.slip.size - 1
-        lines.append(f"  at slip {sw.slip[last]:.2f}: DP/W = {sw.drawbar_pull[last] / w:.3f}, sinkage "
-                     f"{sw.sinkage[last] * 1e3:.1f} mm" + ("" if sw.steady[last] else " (dug in to its axle)"))
+        if sw.steady[last]:
+            lines.append(f"  at slip {sw.slip[last]:.2f}: DP/W = {sw.drawbar_pull[last] / w:.3f}, sinkage "
+                         f"{sw.sinkage[last] * 1e3:.1f} mm")
+        else:
+            kappa = float(rig.terrain_row[soil_tire.T_DIG])
+            lines.append(f"  at slip {sw.slip[last]:.2f}: no steady state, the wheel digs in at {kappa * 1e3:.3g} mm/s "
+                         f"per m/s of rim speed; sunk to its axle, DP/W = {sw.drawbar_pull[last] / w:.3f}")
         k = _peak(sw, sw.tractive_efficiency)
         lines.append(f"  peak tractive efficiency {sw.tractive_efficiency[k]:.3f} at slip {sw.slip[k]:.2f} "
                      f"(unloaded radius: {sw.slip_unloaded[k]:.3f})")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -14,13 +14,35 @@ from gymnasium import spaces
 
 from . import config
 from .batch import FLAG_KEYS, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch, physical_info
-from .params import LB, ParameterError, TerrainParams, value_range
+from .params import LB, ModelParams, ParameterError, TerrainParams, replace_checked, value_range
 from .simulation import SimStorage, Simulation, SimulationParams
 from .task import OBS_SIZE, RewardParams, observation_bounds
 from .terrain import Course, Segment
 from .vehicle import N_AXLES, N_WHEELS
 
 ACTION_MODES = {"per_wheel": N_WHEELS, "per_axle": N_AXLES, "shared": 1}
+
+
+def model_params(model: str | Mapping[str, Any] | ModelParams | None) -> ModelParams:
+    """The soil-tire model's settings from an env argument.
+
+    ``None`` or ``"full"``: every extension on (the default); ``"paper"``: the reference
+    paper's model (:meth:`ModelParams.paper`); a mapping: the default with those fields
+    changed (e.g. ``{"slip_sinkage": False}``); a :class:`ModelParams` as it is.
+
+    Raises:
+        ParameterError: another string, an unknown field or a bad value.
+    """
+    if model is None or model == "full":
+        return ModelParams()
+    if model == "paper":
+        return ModelParams.paper()
+    if isinstance(model, ModelParams):
+        return model
+    if isinstance(model, Mapping):
+        return replace_checked(ModelParams(), **dict(model))
+    raise ParameterError(f"model = {model!r}: expected 'full', 'paper', a mapping of ModelParams fields or a "
+                         "ModelParams")
 
 
 class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -110,7 +132,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     (m/s or a (low, high) range), the reward and termination weights of
     :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,
     ``energy_weight``, ``progress_weight``, ``stuck_time``, ``stuck_distance``,
-    ``stuck_min_time``, ``stuck_depth``, ``pitch_limit_deg``), ``render_mode``.
+    ``stuck_min_time``, ``stuck_depth``, ``pitch_limit_deg``), ``model`` (the soil-tire model:
+    ``"full"`` by default, ``"paper"`` for the reference paper's, or a mapping of
+    :class:`~softsoil_env.params.ModelParams` switches such as ``{"slip_sinkage": False}``;
+    ``docs/model.md``), ``render_mode``.
 
     ``reset(options=...)`` accepts ``gvw_klb``, ``initial_speed`` and ``soil_scatter``
     for that episode.
@@ -140,7 +165,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  slip_weight: float = 1.0, slip_penalty: str = "mean", energy_weight: float = 0.5,
                  progress_weight: float = 1.0,
                  stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 20.0,
-                 stuck_depth: float = 0.9, pitch_limit_deg: float = 45.0, render_mode: str | None = None) -> None:
+                 stuck_depth: float = 0.9, pitch_limit_deg: float = 45.0,
+                 model: str | Mapping[str, Any] | ModelParams | None = None, render_mode: str | None = None) -> None:
         if action_mode not in ACTION_MODES:
             raise ParameterError(f"action_mode = {action_mode!r}: expected one of {sorted(ACTION_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -172,7 +198,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self._vehicle = config.load_vehicle(vehicle, gvw_klb=self._gvw_range[0])
         self._inflation = None if inflation_kpa is None else float(inflation_kpa) * 1e3
         self.sim_params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz,
-                                           settle_time=settle_time, grade=math.radians(grade_deg))
+                                           settle_time=settle_time, grade=math.radians(grade_deg),
+                                           model=model_params(model))
         self.reward_params = RewardParams(progress_weight=progress_weight, slip_threshold=slip_threshold,
                                           slip_weight=slip_weight, slip_penalty=slip_penalty,
                                           energy_weight=energy_weight,

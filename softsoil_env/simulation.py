@@ -552,18 +552,21 @@ POWER_FLOOR = 1.0
 def tractive_efficiency(extra: FloatArray) -> FloatArray:
     """Tractive efficiency per wheel, ``DP V / (T w)`` [-], from the ``W_*`` columns (any leading shape).
 
-    DP is the wheel's net horizontal soil force, V its speed, ``T w`` the drive power;
-    0 where the drive power is below :data:`POWER_FLOOR` (coasting or braking).
+    DP is the wheel's net horizontal soil force, V its speed, ``T w`` the drive power:
+    the share of the drive power delivered as drawbar power. 0 where the drive power is
+    below :data:`POWER_FLOOR` (coasting or braking) or the wheel delivers no drawbar
+    power (its pull does not overcome its own resistance).
     """
     power = extra[..., W_DRIVE] * extra[..., W_SPIN]
-    useful = extra[..., W_FX] * extra[..., W_SPEED]
+    useful = np.maximum(extra[..., W_FX] * extra[..., W_SPEED], 0.0)
     return np.where(power > POWER_FLOOR, useful / np.maximum(power, POWER_FLOOR), 0.0)
 
 
 def vehicle_tractive_efficiency(extra: FloatArray) -> float | FloatArray:
-    """Tractive efficiency of a vehicle, ``sum DP V / sum T w`` over its wheels [-] (0 when unpowered)."""
+    """Tractive efficiency of a vehicle, ``sum DP V / sum T w`` over its wheels [-] (0 when unpowered or
+    when the wheels together deliver no drawbar power)."""
     power = np.sum(extra[..., W_DRIVE] * extra[..., W_SPIN], axis=-1)
-    useful = np.sum(extra[..., W_FX] * extra[..., W_SPEED], axis=-1)
+    useful = np.maximum(np.sum(extra[..., W_FX] * extra[..., W_SPEED], axis=-1), 0.0)
     te = np.where(power > POWER_FLOOR, useful / np.maximum(power, POWER_FLOOR), 0.0)
     return float(te) if np.ndim(te) == 0 else te
 

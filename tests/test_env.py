@@ -12,7 +12,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import softsoil_env
-from softsoil_env.params import ParameterError
+from softsoil_env.env import SoftSoilEnv
+from softsoil_env.params import ModelParams, ParameterError
 
 ALL_IDS = [*softsoil_env.ENV_IDS, softsoil_env.SINGLE_WHEEL_ID]
 
@@ -277,3 +278,28 @@ def test_single_wheel_bad_load_raises(load):
     """A non-positive, non-finite or inverted load range is refused with the value named."""
     with pytest.raises(ParameterError, match=r"load_kn = .*expected finite positive"):
         gym.make(softsoil_env.SINGLE_WHEEL_ID, load_kn=load)
+
+
+def test_reversing_past_the_lead_in_ends_the_episode():
+    """Reversing more than the course's 10 m lead-in past the start would put the rear wheels on
+    clamped soil-memory cells (every axle a first pass): the episode ends, with left_course."""
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", initial_speed=-10.0)
+    env.reset(seed=0)
+    term, _, info = _run(env, np.zeros(8, np.float32), 200)
+    assert term and info["left_course"] and not info["immobilised"]
+    assert -12.0 < info["position_m"] < -5.0
+
+
+@pytest.mark.parametrize(("model", "needle"), [("pocket", "model = 'pocket'"), ({"dig": True}, "dig")])
+def test_bad_model_argument_is_named(model, needle):
+    with pytest.raises(ParameterError, match=needle):
+        SoftSoilEnv(model=model)
+
+
+def test_paper_model_through_the_env():
+    """``model="paper"`` runs the reference paper's model: no dig, no bulldozing, no belly."""
+    env = SoftSoilEnv(model="paper")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.ones(8, np.float32))
+    assert env.sim_params.model == ModelParams.paper()
+    assert np.all(info["motion_resistance_N"] == env.sim.rolling_resistance_force)
