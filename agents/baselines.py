@@ -32,8 +32,9 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
-from agents.common import AgentError
+from agents.common import AgentError, yaml_value
 from softsoil_env import config
+from softsoil_env.config import DuplicateKeyError, UniqueKeyLoader
 from softsoil_env.params import LB
 from softsoil_env.profiles import PaperScenario, SteppedTorque
 
@@ -407,7 +408,8 @@ def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
     """``"slip_control:target_slip=0.15,kp=1"`` -> ``("slip_control", {"target_slip": 0.15, "kp": 1})``.
 
     Raises:
-        AgentError: an unknown name (the names are listed) or a parameter not ``key=value``.
+        AgentError: an unknown name (the names are listed), a parameter not ``key=value``,
+            or a parameter given twice.
     """
     name, _, rest = spec.strip().partition(":")
     if name not in BASELINES:
@@ -417,8 +419,12 @@ def parse_spec(spec: str) -> tuple[str, dict[str, Any]]:
         key, sep, raw = item.partition("=")
         if not sep or not key.strip():
             raise AgentError(f"baseline {spec!r}: parameter {item!r}: expected key=value")
+        if key.strip() in params:
+            raise AgentError(f"baseline {spec!r}: parameter {key.strip()!r} given twice")
         try:
-            value = yaml.safe_load(raw)
+            value = yaml_value(raw)
+        except DuplicateKeyError as err:
+            raise AgentError(f"baseline {spec!r}: parameter {item!r}: {UniqueKeyLoader.describe(err)}") from None
         except yaml.YAMLError:
             value = raw
         if isinstance(value, str):

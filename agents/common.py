@@ -10,12 +10,14 @@ import argparse
 import math
 import sys
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any, NoReturn
 
 import gymnasium as gym
 import yaml
 
 import softsoil_env  # noqa: F401  (registers the ids)
+from softsoil_env.config import DuplicateKeyError, UniqueKeyLoader
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v0"
 MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.pkl", "meta.json"
@@ -81,13 +83,42 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.En
         raise AgentError(f"env {env_id!r} with env_kwargs {dict(env_kwargs or {})!r}: {err}") from None
 
 
+def yaml_value(text: str) -> Any:
+    """``text`` read as YAML with :class:`~softsoil_env.config.UniqueKeyLoader` (a repeated key is an error).
+
+    Raises:
+        yaml.YAMLError: not YAML (:class:`~softsoil_env.config.DuplicateKeyError` for a repeated key).
+    """
+    return yaml.load(text, Loader=UniqueKeyLoader)
+
+
+def read_yaml_file(path: str | Path, what: str) -> Any:
+    """The YAML document in ``path``, read strictly (a repeated key is an error).
+
+    Args:
+        path: The file.
+        what: How the file was given, for messages (e.g. ``--config 'x.yaml'``).
+
+    Raises:
+        AgentError: the file cannot be read, is not valid YAML or repeats a key: the file and the line named.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return yaml.load(fh, Loader=UniqueKeyLoader)
+    except yaml.YAMLError as err:
+        raise AgentError(f"{what}: {path}: {UniqueKeyLoader.describe(err)}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise AgentError(f"{what}: cannot read {path} ({err})") from None
+
+
 def parse_key_values(items: Sequence[str], what: str) -> dict[str, Any]:
     """``["course_length=800", "gvw_klb=[24, 32]"]`` -> ``{"course_length": 800, "gvw_klb": [24, 32]}``.
 
     Each value is read as YAML (numbers, booleans, lists, strings).
 
     Raises:
-        AgentError: an item without ``=`` or with an empty key, or a key given twice.
+        AgentError: an item without ``=`` or with an empty key, or a key given twice (also
+            inside a value: ``x={a: 1, a: 2}``).
     """
     out: dict[str, Any] = {}
     for item in items:
@@ -98,7 +129,9 @@ def parse_key_values(items: Sequence[str], what: str) -> dict[str, Any]:
         if key in out:
             raise AgentError(f"{what} {key!r} given twice")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = yaml_value(raw) if raw.strip() else ""
+        except DuplicateKeyError as err:
+            raise AgentError(f"{what} {item!r}: {UniqueKeyLoader.describe(err)}") from None
         except yaml.YAMLError:
             value = raw
         if isinstance(value, str):  # YAML 1.1 reads "1e6" as a string

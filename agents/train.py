@@ -93,6 +93,7 @@ from agents.common import (
     cli_error,
     gym_make_kwargs,
     make_env,
+    read_yaml_file,
 )
 from agents.pretrain import DAGGER_SEED_STRIDE, PRETRAIN_SEED_OFFSET, PretrainConfig, behaviour_clone, pretrain_config
 
@@ -209,18 +210,14 @@ def _positive_int(owner: str, key: str, value: Any, allow_zero: bool = False) ->
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """The YAML mapping in ``path``.
+    """The YAML mapping in ``path``, read strictly (a key given twice in a mapping is refused).
 
     Raises:
-        AgentError: no such file, not YAML, or not a mapping.
+        AgentError: no such file, not YAML or a repeated key (the file and line named), or not a mapping.
     """
     if not path.is_file():
         raise AgentError(f"--config {str(path)!r}: no such file")
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except yaml.YAMLError as err:
-        raise AgentError(f"--config {str(path)!r}: not valid YAML ({err})") from None
+    data = read_yaml_file(path, f"--config {str(path)!r}")
     if not isinstance(data, dict):
         raise AgentError(f"--config {str(path)!r}: expected a YAML mapping, got {type(data).__name__}")
     return data

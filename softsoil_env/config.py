@@ -58,9 +58,13 @@ def list_presets(kind: str) -> list[str]:
 def load_yaml(kind: str, name_or_path: str | Path) -> dict[str, Any]:
     """Read a preset by name (shipped under ``configs/<kind>/``) or by file path.
 
+    The file is read with :class:`UniqueKeyLoader` (PyYAML's safe loader, refusing a key
+    given twice in one mapping).
+
     Raises:
-        ParameterError: the name is unknown (the shipped names are listed) or the file
-            is not a YAML mapping.
+        ParameterError: the name is unknown (the shipped names are listed), the file is
+            not valid YAML or repeats a key (the file and the line named), or it is not a
+            YAML mapping.
     """
     p = Path(name_or_path)
     if p.suffix not in (".yaml", ".yml"):
@@ -78,13 +82,62 @@ def load_yaml(kind: str, name_or_path: str | Path) -> dict[str, Any]:
 @functools.lru_cache(maxsize=256)
 def _parse_yaml(path: str, mtime_ns: int, size: int) -> Any:
     """Parsed YAML of a file, cached by path and modification stamp (environments load
-    their presets at every reset; parsing is the slow part)."""
+    their presets at every reset; parsing is the slow part).
+
+    Raises:
+        ParameterError: not valid YAML, or a key repeated in a mapping: the file and the line named.
+    """
     del mtime_ns, size  # part of the cache key only
     with open(path, encoding="utf-8") as fh:
-        return yaml.load(fh, Loader=_SafeLoader)
+        try:
+            return yaml.load(fh, Loader=UniqueKeyLoader)
+        except yaml.YAMLError as err:
+            raise ParameterError(f"{path}: {UniqueKeyLoader.describe(err)}") from None
 
 
-_SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_SafeLoader: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class DuplicateKeyError(yaml.constructor.ConstructorError):
+    """A key given twice in one YAML mapping (raised by :class:`UniqueKeyLoader`)."""
+
+
+class UniqueKeyLoader(_SafeLoader):
+    """PyYAML's safe loader (the C one when available) that refuses a key given twice in one mapping.
+
+    PyYAML keeps the last of duplicate keys without a word; a preset or config whose
+    value silently differs from the one read first is refused instead. Keys merged in
+    with ``<<`` may still be overridden by the mapping's own keys (YAML's merge rule).
+    Use it as ``yaml.load(stream, Loader=UniqueKeyLoader)``.
+    """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, Any] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.get(key)
+                except TypeError:  # an unhashable key: the base class reports it
+                    continue
+                if first is not None:
+                    raise DuplicateKeyError(
+                        f"while constructing a mapping (key {key!r} first given on line {first.line + 1})",
+                        node.start_mark, f"found key {key!r} given twice", key_node.start_mark)
+                seen[key] = key_node.start_mark
+        return super().construct_mapping(node, deep=deep)
+
+    @staticmethod
+    def describe(err: yaml.YAMLError) -> str:
+        """One line for a PyYAML error: ``line L, column C: what`` (the line of the problem, 1-based)."""
+        mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+        problem = getattr(err, "problem", None)
+        context = getattr(err, "context", None)
+        what = "; ".join(str(x) for x in (problem, context) if x) or " ".join(str(err).split())
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "unknown line"
+        return f"not valid YAML at {where}: {what}"
 
 
 def convert(data: Mapping[str, Any], spec: Mapping[str, tuple[str, Callable[[Any], Any]]],
