@@ -1,17 +1,31 @@
-"""What the agent tools share: making an env from an id and keyword arguments, and ``KEY=VALUE`` parsing.
+"""What the agent tools share: envs from an id and keyword arguments, ``KEY=VALUE`` parsing, strict YAML
+and atomic writes.
 
-The one place where an env id plus keyword arguments becomes an env, so that the
-baselines, :mod:`agents.train` and :mod:`agents.evaluate` all see the same env.
+* The one place where an env id plus keyword arguments becomes an env, so that the
+  baselines, :mod:`agents.train` and :mod:`agents.evaluate` all see the same env.
+* Atomic writes (:func:`atomic_open` and the helpers on it): every result the agent
+  tools write (models, normalisation statistics, ``meta.json``, configs, CSV and
+  Markdown summaries, figures) goes to a temporary file in the same directory, which
+  then replaces the target in one ``os.replace``: a reader, or a run killed while
+  writing, sees the old file or the new one, never half of one. Directories that
+  appear whole (checkpoints) are built under a temporary name and renamed
+  (:func:`atomic_dir`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import math
+import os
+import shutil
 import sys
-from collections.abc import Mapping, Sequence
+import tempfile
+import time
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import IO, Any, NoReturn
 
 import gymnasium as gym
 import yaml
@@ -141,3 +155,124 @@ def parse_key_values(items: Sequence[str], what: str) -> dict[str, Any]:
                 pass
         out[key] = value
     return out
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+
+def _read_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
+"""The process's umask, read once at import: temporary files get the mode a plain ``open`` would give."""
+
+
+def _fsync_dir(folder: Path) -> None:
+    with contextlib.suppress(OSError):  # not every file system lets a directory be opened
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", *, encoding: str = "utf-8",
+                newline: str | None = None) -> Iterator[IO[Any]]:
+    """Write ``path`` all at once: yields a temporary file in the same directory, which replaces ``path``
+    (``os.replace``, after ``fsync``) when the block ends without an exception, and is removed otherwise.
+
+    Args:
+        path: The file to write (its directory must exist).
+        mode: ``"w"`` (text) or ``"wb"`` (bytes).
+        encoding: Text encoding (text mode).
+        newline: As for :func:`open` (text mode; ``""`` for the csv module).
+
+    Raises:
+        ValueError: another mode.
+        OSError: the directory cannot be written.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_open mode {mode!r}: expected 'w' or 'wb'")
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o666 & ~_UMASK)
+        if mode == "wb":
+            fh: IO[Any] = os.fdopen(fd, "wb")
+        else:
+            fh = os.fdopen(fd, "w", encoding=encoding, newline=newline)
+        with fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(target.parent)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """``path`` holds ``text`` (UTF-8), written atomically (:func:`atomic_open`)."""
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """``path`` holds ``data``, written atomically (:func:`atomic_open`)."""
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> None:
+    """``obj`` as indented, key-sorted JSON in ``path`` (``default=str``), written atomically."""
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+
+
+def atomic_write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> None:
+    """Rows as CSV with the given columns (a float NaN written empty), written atomically."""
+    import csv
+
+    with atomic_open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(columns))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if isinstance(r.get(k), float) and math.isnan(r[k]) else r.get(k, ""))
+                        for k in columns})
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> None:
+    """A matplotlib figure as a PNG in ``path``, written atomically."""
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=dpi)
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path) -> Iterator[Path]:
+    """Build a directory under a temporary name beside ``path``; it becomes ``path`` when the block ends.
+
+    An existing ``path`` is replaced (renamed away, then removed, after the new one is
+    in place). On an exception the temporary directory is removed and ``path`` is left
+    as it was.
+    """
+    target = Path(path)
+    tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
+    try:
+        os.chmod(tmp, 0o777 & ~_UMASK)
+        yield tmp
+        old = None
+        if target.exists():
+            old = target.with_name(f".{target.name}.{os.getpid()}.{time.time_ns()}.old")
+            os.replace(target, old)
+        os.replace(tmp, target)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    _fsync_dir(target.parent)

@@ -11,7 +11,8 @@
 A policy is a baseline of :data:`agents.baselines.BASELINES` (``name`` or
 ``name:key=value,...``) or a trained-model directory written by :mod:`agents.train`
 (``model.zip``, ``vecnormalize.pkl``, ``meta.json`` naming the algorithm), run
-deterministically on observations normalised with the saved statistics.
+deterministically on observations normalised with the saved statistics. The outputs
+are written atomically (:func:`agents.common.atomic_open`).
 
 Episode ``k`` of every policy is the env reset with seed ``S + k`` (``--seed S``,
 default 10 000; ``k = 0 .. N-1``), so all policies meet the same weights, soils and
@@ -49,7 +50,6 @@ stderr and exits with code 2.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -73,9 +73,12 @@ from agents.common import (
     VECNORM_FILE,
     AgentError,
     CliParser,
+    atomic_write_csv,
+    atomic_write_text,
     cli_error,
     make_env,
     parse_key_values,
+    save_figure,
 )
 
 if TYPE_CHECKING:
@@ -406,12 +409,8 @@ def format_markdown(summary: Sequence[Mapping[str, Any]], env_id: str, episodes:
 
 
 def write_csv(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], path: Path) -> None:
-    """Rows as CSV with the given columns (NaN written empty)."""
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(columns))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: ("" if isinstance(r[k], float) and math.isnan(r[k]) else r[k]) for k in columns})
+    """Rows as CSV with the given columns (NaN written empty), written atomically."""
+    atomic_write_csv(path, rows, columns)
 
 
 def _new_figure(nrows: int, size: tuple[float, float]) -> tuple[Figure, Any]:
@@ -437,7 +436,7 @@ def plot_distance(summary: Sequence[Mapping[str, Any]], path: Path, title: str) 
     ax.set_ylabel("distance at episode end [m]")
     ax.set_title(title, fontsize=10)
     ax.grid(axis="y", alpha=0.3)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def plot_traces(episodes: Sequence[Episode], path: Path, slip_threshold: float, title: str) -> None:
@@ -457,7 +456,7 @@ def plot_traces(episodes: Sequence[Episode], path: Path, slip_threshold: float, 
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     axes[0].set_title(title, fontsize=10)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def write_outputs(episodes: Sequence[Episode], out: Path, env_id: str, n_episodes: int, seed: int,
@@ -470,7 +469,7 @@ def write_outputs(episodes: Sequence[Episode], out: Path, env_id: str, n_episode
     paths = [out / "episodes.csv", out / "summary.csv", out / "summary.md"]
     write_csv([e.row() for e in episodes], EPISODE_COLUMNS, paths[0])
     write_csv(summary, SUMMARY_COLUMNS, paths[1])
-    paths[2].write_text(table, encoding="utf-8")
+    atomic_write_text(paths[2], table)
     if plots:
         title = f"{env_id}: first episode (seed {seed}) of each policy"
         plot_distance(summary, out / FIGURES[0], f"{env_id}: distance, mean ± std over {n_episodes} episode(s)")

@@ -48,7 +48,7 @@ import numpy as np
 import numpy.typing as npt
 from tqdm import tqdm
 
-from agents.common import CliParser, cli_error
+from agents.common import CliParser, atomic_open, cli_error, save_figure
 from softsoil_env import config
 from softsoil_env.params import ParameterError, TerrainParams
 from softsoil_env.profiles import PaperScenario, TorqueProfile, profile_from_spec
@@ -244,7 +244,7 @@ def run_study(plan: StudyPlan, progress: bool = True) -> list[Run]:
 
 def write_csv(runs: Sequence[Run], path: Path) -> None:
     """One row per run, the columns :data:`COLUMNS`."""
-    with open(path, "w", newline="", encoding="utf-8") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
         for r in runs:
@@ -257,7 +257,8 @@ def write_npz(runs: Sequence[Run], path: Path) -> None:
     for r in runs:
         for f in fields(Trace):
             arrays[f"{r.terrain}__{r.gvw_klb:g}klb__{f.name}"] = np.asarray(getattr(r.trace, f.name))
-    np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
+    with atomic_open(path, "wb") as fh:
+        np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
 
 
 def format_table(runs: Sequence[Run]) -> str:
@@ -338,7 +339,7 @@ def plot_torque(runs: Sequence[Run], plan: StudyPlan, path: Path) -> None:
         ax.legend(fontsize=7, ncol=2, loc="upper left")
     fig.suptitle(f"Fig. 12 analogue: driving torque at each wheel, profile '{plan.profile_spec}'\n"
                  "commanded = the profile; applied = after the engine-power cap", fontsize=11)
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def plot_dp_per_tire(runs: Sequence[Run], plan: StudyPlan, path: Path) -> None:
@@ -365,7 +366,7 @@ def plot_dp_per_tire(runs: Sequence[Run], plan: StudyPlan, path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2, loc="best")
     fig.suptitle("Fig. 13 analogue: drawbar pull DP = F - R per tire on the left side")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def plot_tire_speeds(runs: Sequence[Run], plan: StudyPlan, path: Path) -> None:
@@ -386,7 +387,7 @@ def plot_tire_speeds(runs: Sequence[Run], plan: StudyPlan, path: Path) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper left")
     fig.suptitle("Fig. 14 analogue: tire speeds of the first axle")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def _vs_gvw(runs: Sequence[Run], path: Path, key: str, scale: float, ylabel: str, title: str,
@@ -404,7 +405,7 @@ def _vs_gvw(runs: Sequence[Run], path: Path, key: str, scale: float, ylabel: str
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def plot_sinkage_deflection(runs: Sequence[Run], plan: StudyPlan, path: Path) -> None:
@@ -429,7 +430,7 @@ def plot_sinkage_deflection(runs: Sequence[Run], plan: StudyPlan, path: Path) ->
         ax.legend()
     fig.suptitle(f"Fig. 18 analogue: averaged soil sinkage and tire deflection "
                  f"({plan.window[0]:g}-{plan.window[1]:g} s, all wheels)")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
 
 
 def write_figures(runs: Sequence[Run], plan: StudyPlan, out: Path) -> list[Path]:

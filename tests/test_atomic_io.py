@@ -1,0 +1,36 @@
+"""Atomic writes: a result is the old file or the new one, never half of one."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from agents.common import atomic_dir, atomic_open, atomic_write_text
+
+
+def test_atomic_writes_leave_the_old_file_whole_on_failure(tmp_path: Path) -> None:
+    path = tmp_path / "meta.json"
+    atomic_write_text(path, "old")
+    mode = path.stat().st_mode & 0o777
+    with pytest.raises(RuntimeError), atomic_open(path, "w") as fh:
+        fh.write("half of the new")
+        raise RuntimeError("killed while writing")
+    assert path.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["meta.json"]
+    atomic_write_text(path, "new")
+    assert path.read_text() == "new" and path.stat().st_mode & 0o777 == mode == 0o666 & ~_umask()
+    folder = tmp_path / "ckpt"
+    with atomic_dir(folder) as tmp:
+        (tmp / "a").write_text("1")
+        assert not folder.exists()
+    with pytest.raises(RuntimeError), atomic_dir(folder) as tmp:
+        (tmp / "a").write_text("2")
+        raise RuntimeError
+    assert (folder / "a").read_text() == "1" and sorted(p.name for p in tmp_path.iterdir()) == ["ckpt", "meta.json"]
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
