@@ -16,6 +16,7 @@ from agents.common import AgentError, parse_key_values
 from softsoil_env import config
 from softsoil_env.params import ParameterError
 
+SAND = "SoftSoil/LAV8x8-DrySand-v0"
 BROKEN = "name: broken\nn: 1.1\n k_c_kn: 0.9\n"
 """A key indented under a scalar: PyYAML reports it on line 3."""
 
@@ -102,3 +103,46 @@ def test_key_value_arguments_refuse_repeated_keys() -> None:
 
     with pytest.raises(AgentError, match="'kp' given twice"):
         parse_spec("slip_control:kp=1,kp=2")
+
+
+# --------------------------------------------------------------------------- agents.train's config, strictly
+
+
+def _train_config(tmp_path: Path, env: dict[str, Any] | None = None, **softsoil: Any) -> Path:
+    block = {"n_envs": 2, "n_timesteps": 256, "policy": "MlpPolicy", "normalize": True, "n_steps": 32,
+             "batch_size": 32, "policy_kwargs": "dict(net_arch=[16])", **(env or {})}
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump({SAND: block, "softsoil": {"seed": 7, "env_kwargs": {"time_limit": 1.0},
+                                                               **softsoil}}))
+    return path
+
+
+@pytest.mark.parametrize(("env", "softsoil", "message"), [
+    ({"normalize": "dict(norm_obs=True, foo=1)"}, {}, "unknown key 'foo'"),
+    ({"normalize": {"clip_obs": -1}}, {}, "clip_obs = -1"),
+    ({"normalize": "dict(gamma=0.9)", "gamma": 0.99}, {}, "gamma = 0.9 differs"),
+    ({}, {"device": "gpu"}, "device = 'gpu'"),
+    ({}, {"device": 3}, "device = 3"),
+    ({"seed": 3}, {}, "seed (value 3): set by agents.train"),
+    ({"n_steps": "abc"}, {}, "n_steps = 'abc'"),
+    ({"n_epochs": 2.5}, {}, "n_epochs = 2.5"),
+    ({"normalize_advantage": "yes"}, {}, "normalize_advantage = 'yes'"),
+    ({"policy_kwargs": "[64, 64]"}, {}, "policy_kwargs = '[64, 64]'"),
+    ({}, {"init_from": 5}, "init_from = 5"),
+])
+def test_bad_train_config_values_are_one_line_naming_file_key_and_value(tmp_path: Path, env: dict[str, Any],
+                                                                        softsoil: dict[str, Any], message: str) -> None:
+    cfg = _train_config(tmp_path, env, **softsoil)
+    rc, err = _run(tr.main, ["--config", str(cfg), "--out", str(tmp_path / "run"), "--no-progress"])
+    assert rc == 2 and err.startswith("train: error:") and err.count("\n") == 1, err
+    assert str(cfg) in err and message in err, err
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_misspelt_top_level_key_is_not_ignored(tmp_path: Path) -> None:
+    """With --env choosing the block, a misspelt ``softsoil`` would otherwise be skipped without a word."""
+    cfg = _train_config(tmp_path)
+    cfg.write_text(cfg.read_text() + "sofsoil:\n  seed: 3\n")
+    rc, err = _run(tr.main, ["--config", str(cfg), "--env", SAND, "--out", str(tmp_path / "run")])
+    assert rc == 2 and err.count("\n") == 1 and "top-level key 'sofsoil'" in err and str(cfg) in err, err
+    assert not (tmp_path / "run").exists()
