@@ -1,5 +1,5 @@
-"""What the agent tools share: envs from an id and keyword arguments, ``KEY=VALUE`` parsing, strict YAML
-and atomic writes.
+"""What the agent tools share: envs from an id and keyword arguments, ``KEY=VALUE`` parsing, strict YAML,
+atomic writes, run directories and stop signals.
 
 * The one place where an env id plus keyword arguments becomes an env, so that the
   baselines, :mod:`agents.train` and :mod:`agents.evaluate` all see the same env.
@@ -10,6 +10,12 @@ and atomic writes.
   writing, sees the old file or the new one, never half of one. Directories that
   appear whole (checkpoints) are built under a temporary name and renamed
   (:func:`atomic_dir`).
+* Run directories (:func:`check_run_dir`, :func:`move_aside`): a directory that holds
+  anything is not written into unless the run is resumed, or, with ``--overwrite``,
+  moved aside to ``DIR.old-<timestamp>`` first.
+* Stop signals (:class:`GracefulStop`): SIGINT (Ctrl-C) and SIGTERM (``timeout``,
+  Slurm, Kubernetes, ``docker stop``) ask a training loop to stop and save; the exit
+  code is then ``128 + signal number`` (130, 143).
 """
 
 from __future__ import annotations
@@ -20,11 +26,14 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from types import FrameType
 from typing import IO, Any, NoReturn
 
 import gymnasium as gym
@@ -276,3 +285,140 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     _fsync_dir(target.parent)
+
+
+# --------------------------------------------------------------------------- run directories
+
+
+def check_run_dir(out: Path, flag: str = "--out", *, resume: bool = False, overwrite: bool = False,
+                  marker: str = META_FILE) -> bool:
+    """Check that ``out`` may receive a run; touches nothing.
+
+    Args:
+        out: The run directory.
+        flag: The option it came from, for messages.
+        resume: The run in ``out`` is to be continued: it must exist.
+        overwrite: A non-empty ``out`` is to be moved aside (:func:`move_aside`) before writing.
+        marker: A file every run directory has once it was started and stopped (for ``resume``).
+
+    Returns:
+        Whether ``out`` exists and holds something (moved aside with ``overwrite``).
+
+    Raises:
+        AgentError: ``out`` is a file; holds something and neither ``resume`` nor ``overwrite``;
+            ``resume`` without a run in it; ``resume`` with ``overwrite``.
+    """
+    if resume and overwrite:
+        raise AgentError("--resume and --overwrite: choose one (continue the run, or move it aside and start anew)")
+    if out.exists() and not out.is_dir():
+        raise AgentError(f"{flag} {str(out)!r}: a file, not a directory")
+    held = out.is_dir() and any(out.iterdir())
+    if resume:
+        if not held:
+            raise AgentError(f"{flag} {str(out)!r}: --resume: no run there to continue")
+        return True
+    if held and not overwrite:
+        raise AgentError(f"{flag} {str(out)!r}: already holds a run (or other files): give --resume to continue it, "
+                         f"--overwrite to move it aside to {out.name}.old-<time> and start anew, or another {flag}")
+    return held
+
+
+def move_aside(out: Path) -> Path:
+    """Rename ``out`` to ``out.old-<YYYYmmdd-HHMMSS>`` (``-2``, ``-3``, ... if taken); returns the new path.
+
+    Raises:
+        AgentError: the rename failed.
+    """
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = out.with_name(f"{out.name}.old-{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
+    try:
+        os.replace(out, aside)
+    except OSError as err:
+        raise AgentError(f"--overwrite: cannot move {str(out)!r} aside to {str(aside)!r} ({err})") from None
+    return aside
+
+
+# --------------------------------------------------------------------------- stop signals
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopRequested(KeyboardInterrupt):
+    """Raised by :class:`GracefulStop` where a stop signal cannot wait for the next poll."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def stop_exit_code(signum: int | None) -> int:
+    """The exit code after a stop by ``signum``: ``128 + signum`` (SIGINT 130, SIGTERM 143); 130 for ``None``."""
+    return 128 + int(signum if signum is not None else signal.SIGINT)
+
+
+class GracefulStop:
+    """SIGINT and SIGTERM as a request to stop and save, while the ``with`` block runs.
+
+    Outside :meth:`polled` and :meth:`deferred` blocks a signal raises
+    :class:`StopRequested` (a ``KeyboardInterrupt``) at once, as Ctrl-C normally does.
+    Inside :meth:`polled` the first signal only sets :attr:`signum`, for the training
+    loop to see at its next step (so that it stops between two steps, not inside
+    one); a second one raises. Inside :meth:`deferred` (saving) signals are only
+    recorded. The previous handlers come back at the end. Outside the main thread
+    (where Python cannot install handlers) it does nothing.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        """The first stop signal received (``None``: none)."""
+        self._mode = "raise"
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> GracefulStop:
+        if threading.current_thread() is threading.main_thread():
+            for s in STOP_SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous.clear()
+
+    @property
+    def requested(self) -> bool:
+        """Whether a stop signal came."""
+        return self.signum is not None
+
+    @property
+    def name(self) -> str | None:
+        """The signal's name (``SIGTERM``), or ``None``."""
+        return None if self.signum is None else signal.Signals(self.signum).name
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if self._mode == "deferred" or (self._mode == "polled" and first):
+            return
+        raise StopRequested(signum)
+
+    @contextlib.contextmanager
+    def _in(self, mode: str) -> Iterator[None]:
+        before, self._mode = self._mode, mode
+        try:
+            yield
+        finally:
+            self._mode = before
+
+    def polled(self) -> contextlib.AbstractContextManager[None]:
+        """A block whose loop checks :attr:`requested` at each step: the first signal does not raise."""
+        return self._in("polled")
+
+    def deferred(self) -> contextlib.AbstractContextManager[None]:
+        """A block that must not be cut short (saving): signals are recorded, nothing raised."""
+        return self._in("deferred")

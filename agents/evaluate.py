@@ -10,9 +10,11 @@
 
 A policy is a baseline of :data:`agents.baselines.BASELINES` (``name`` or
 ``name:key=value,...``) or a trained-model directory written by :mod:`agents.train`
-(``model.zip``, ``vecnormalize.pkl``, ``meta.json`` naming the algorithm), run
-deterministically on observations normalised with the saved statistics. The outputs
-are written atomically (:func:`agents.common.atomic_open`).
+(``model.zip``, ``vecnormalize.pkl``, ``meta.json`` naming the algorithm: a run, its
+``eval/best/``, ``pretrained/`` or a checkpoint ``checkpoints/model_<steps>_steps/``) or
+by :mod:`agents.ppo_cleanrl` (``agent.pt``, ``meta.json``), run deterministically on
+observations normalised with the saved statistics. The outputs are written atomically
+(:func:`agents.common.atomic_open`).
 
 Episode ``k`` of every policy is the env reset with seed ``S + k`` (``--seed S``,
 default 10 000; ``k = 0 .. N-1``), so all policies meet the same weights, soils and

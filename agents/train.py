@@ -6,6 +6,9 @@
     python -m agents.train --config configs/agents/ppo_dry_sand.yaml --out DIR --timesteps 20000 --seed 3
     python -m agents.train --config configs/agents/sac_dry_sand.yaml --out DIR --tensorboard
     python -m agents.train --config ppo_mixed --out DIR       # a shipped config by name
+    python -m agents.train --resume --out DIR                 # continue a stopped run
+    python -m agents.train --resume --out DIR --timesteps 800000   # ... to a new total
+    python -m agents.train --config ppo_mixed --out DIR --overwrite  # DIR's old run moved to DIR.old-<time>
 
 The YAML (``configs/agents/*.yaml``) is read strictly: a key given twice in a mapping
 is an error (PyYAML would keep the last), and every key is used or refused. It has
@@ -40,9 +43,10 @@ two kinds of top-level key (any other, a misspelt ``softsoil`` say, is refused):
   ``gym.make``), ``vec_env`` (``native``; or ``dummy``, ``subproc``), ``device`` (``cpu``;
   or ``cuda``, ``cuda:N``, ``mps``, ``auto``: checked against the machine, where SB3
   would fall back to the CPU without a word), ``torch_threads`` (1), ``init_from``
-  (none; a policy directory written by this tool, relative to the working directory:
-  training starts from its network weights and normalisation statistics; the
-  algorithm, network and observation layout must match),
+  (none; a policy directory written by this tool, a checkpoint directory included,
+  relative to the working directory: training starts from its network weights and
+  normalisation statistics, the config's ``normalize`` arguments applying over those
+  stored with them; the algorithm, network and observation layout must match),
   ``init_log_std`` (none; with ``init_from``: restart the actions' log standard
   deviation there, so that a policy whose actions sit at the limits explores back
   below them), ``bounded_mean`` (``false``; PPO with ``policy: MlpPolicy``: use
@@ -60,33 +64,88 @@ first reset (later episodes draw from those generators), the evaluation env duri
 training ``eval_seed`` (default ``seed + 1000``). Keep both below 9000:
 ``agents.evaluate`` uses seeds from 10 000 on (a warning is printed otherwise).
 
-Outputs in ``DIR``:
+Outputs in ``DIR`` (each result file written atomically: to a temporary file in the
+same directory, then ``os.replace``d, so a reader or a killed run sees the old file or
+the new one, never half of one):
 
 * ``model.zip``, ``vecnormalize.pkl``: the final policy and its observation/reward
-  normalisation statistics (also written on Ctrl-C); ``meta.json``: algo, env id,
-  env kwargs, seed, steps done, interrupted or not, throughput, versions;
-  ``config.yaml``: the YAML as given. ``python -m agents.evaluate --policy DIR`` loads it.
+  normalisation statistics (also written when a signal stops the run);
+  ``meta.json``: algo, env id, env kwargs, seed, ``n_timesteps`` (the total asked
+  for), ``timesteps`` (steps done), ``interrupted``, ``stopped_by`` (``SIGINT``,
+  ``SIGTERM``, ``KeyboardInterrupt`` or ``null``), ``phase`` (``pretrain`` when stopped
+  while cloning, else ``train``), ``resumes`` (one entry per ``--resume``), wall time
+  over all sessions, throughput of the last one, versions; ``resume_state.pkl``: what
+  ``--resume`` needs besides the model (random generators, counters); ``config.yaml``:
+  the YAML as given. ``python -m agents.evaluate --policy DIR`` loads it.
 * ``eval/evaluations.npz`` (SB3's EvalCallback log) and ``eval/best/`` (model,
   statistics and meta of the best evaluation so far: also a policy directory).
-* ``checkpoints/model_<steps>_steps.zip`` with ``model_vecnormalize_<steps>_steps.pkl``.
-* ``monitor/<i>.monitor.csv`` (per-episode return, length, time, and the env's
-  ``position_m``, ``immobilised``, ``reached_goal``), ``progress.csv`` (SB3's logger),
-  ``tb/`` with ``--tensorboard`` (needs the tensorboard package).
+* ``checkpoints/model_<steps>_steps/``: every ``checkpoint_freq`` steps a policy
+  directory (model, statistics, meta, resume state), built under a temporary name
+  and renamed, so it appears whole. ``agents.evaluate --policy`` and ``init_from``
+  load it like any policy directory.
+* ``monitor/train.monitor.csv`` (the native batched env; ``monitor/<i>.monitor.csv``
+  per env otherwise: per-episode return, length, time, and the env's ``position_m``,
+  ``immobilised``, ``reached_goal``), ``progress.csv`` (SB3's logger), ``tb/`` with
+  ``--tensorboard`` (needs the tensorboard package). These logs grow row by row.
+
+Starting, stopping, resuming:
+
+* A start that fails (a bad config or env argument, an unknown id, a corrupt
+  ``init_from``, a bad device, ...) changes nothing on disk: the config is checked and
+  the envs, normalisation, model and teacher are built before ``DIR`` is created or
+  touched. It prints one ``train: error: ...`` line (file, key and value as written)
+  and exits with code 2; so does every other bad input.
+* ``DIR`` must not exist or be empty. One that holds anything (a run, or other files)
+  is refused (exit 2) unless ``--resume`` (continue that run) or ``--overwrite`` (the
+  old contents renamed to ``DIR.old-<YYYYmmdd-HHMMSS>`` first, never mixed with the
+  new run nor deleted).
+* SIGINT (Ctrl-C) and SIGTERM (sent by ``timeout``, Slurm, Kubernetes, ``docker stop``)
+  stop training at the next env step (a second signal stops it at once); the model,
+  statistics, resume state and ``meta.json`` (``"interrupted": true``) are saved, and
+  the exit code is 128 + the signal number: 130 for SIGINT, 143 for SIGTERM (130 for a
+  ``KeyboardInterrupt`` raised otherwise). A signal while cloning saves the partly
+  cloned policy (``"phase": "pretrain"``). SIGKILL cannot be caught: the checkpoints
+  are what survives it. With ``vec_env: subproc`` the env processes ignore both
+  signals and are stopped by the training process.
+* ``--resume --out DIR`` continues the run in ``DIR`` with its own ``config.yaml``, env
+  id and seed (``--config``, ``--env``, ``--seed`` may be given only if they are the
+  run's), to its ``n_timesteps`` or to ``--timesteps N`` (a new total, above the steps
+  done; it also stretches the learning-rate schedule), in the same directory:
+  checkpoints, evaluations, ``eval/best`` (replaced only by a better evaluation),
+  monitor files and ``progress.csv`` continue. It starts from the run's own files, or,
+  when there are none (killed by SIGKILL), from its latest checkpoint; a run stopped
+  while cloning starts over (the cloning is deterministic).
+
+  Restored: the network weights and optimiser states, SB3's step and update counters
+  (so the schedules and the evaluation and checkpoint cadence carry on), the
+  normalisation statistics, the random generators of torch, NumPy, Python and the
+  action space, each training env's episode generator (native and dummy envs; also
+  subproc), and SAC's replay buffer (``replay_buffer.pkl``, written only by a stop
+  and removed when the run finishes; checkpoints do not hold it, so a resume from a
+  checkpoint starts SAC with an empty buffer). Not restored, so a resumed run is not
+  the uninterrupted run bit for bit: the episodes in progress at the stop (their
+  vehicles' physics is not saved: each env starts a new episode from its generator),
+  PPO's rollout in progress (dropped: its steps, at most ``n_steps x n_envs``, are
+  counted in ``timesteps`` but not learned from), ``VecNormalize``'s running
+  discounted returns (reset to 0, as SB3's ``VecNormalize.load`` does), the
+  100-episode window of SB3's ``rollout/ep_*`` log means, and the ``t`` column of the
+  monitor files and the ``time/`` columns of ``progress.csv``, which count from the
+  resume.
 
 A progress bar goes to stderr: SB3's rich bar when ``rich`` is installed, otherwise a
-plain tqdm bar. Ctrl-C stops training, saves the model and statistics and exits with
-code 130. Bad input (a missing or malformed YAML, an unknown key, algo or env id, a
-non-positive step count) prints one ``train: error: ...`` line and exits with code 2.
+plain tqdm bar.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.util
 import json
 import math
+import os
+import pickle
 import platform
-import shutil
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -103,10 +162,19 @@ from agents.common import (
     VECNORM_FILE,
     AgentError,
     CliParser,
+    GracefulStop,
+    atomic_dir,
+    atomic_open,
+    atomic_write_bytes,
+    atomic_write_json,
+    atomic_write_text,
+    check_run_dir,
     cli_error,
     gym_make_kwargs,
     make_env,
+    move_aside,
     read_yaml_file,
+    stop_exit_code,
 )
 from agents.pretrain import DAGGER_SEED_STRIDE, PRETRAIN_SEED_OFFSET, PretrainConfig, behaviour_clone, pretrain_config
 
@@ -146,6 +214,10 @@ RESERVED_KEYS = {"seed": "softsoil.seed or --seed", "device": "softsoil.device",
                  "_init_setup_model": "always true"}
 """Algorithm arguments that agents.train sets itself: refused in the env block."""
 CONFIG_FILE = "config.yaml"
+RESUME_FILE = "resume_state.pkl"
+"""In a run directory and its checkpoints: the random generators' states and SB3's counters, for ``--resume``."""
+REPLAY_FILE = "replay_buffer.pkl"
+"""SAC's replay buffer, in the run directory of a stopped SAC run (for ``--resume``)."""
 INTERRUPTED_EXIT_CODE = 130
 
 
@@ -199,7 +271,9 @@ class TrainResult:
     interrupted: bool
     wall_s: float
     steps_per_s: float
-    """Env steps per second of wall time, updates included."""
+    """Env steps per second of wall time, updates included (this call's steps over its time)."""
+    signal: int | None = None
+    """The stop signal (``signal.SIGTERM``, ...) when a signal stopped it."""
 
 
 # --------------------------------------------------------------------------- config
@@ -559,6 +633,48 @@ def _importable_id(env_id: str) -> str:
     return f"softsoil_env:{env_id}" if env_id.startswith("SoftSoil/") and ":" not in env_id else env_id
 
 
+def _monitor_class() -> Any:
+    """SB3's ``Monitor`` whose log file is opened later (:meth:`open_log`), once the run directory exists."""
+    from stable_baselines3.common.monitor import Monitor, ResultsWriter
+
+    class LateLogMonitor(Monitor):
+        def open_log(self, filename: str, append: bool) -> None:
+            """Write the episodes to ``filename`` (``.monitor.csv`` added); ``append``: after those already there."""
+            if self.results_writer is not None:
+                self.results_writer.close()
+            env_id = self.env.spec.id if self.env.spec is not None else None
+            self.results_writer = ResultsWriter(filename, header={"t_start": self.t_start, "env_id": str(env_id)},
+                                                extra_keys=self.reset_keywords + self.info_keywords,
+                                                override_existing=not append)
+
+    return LateLogMonitor
+
+
+def _env_fn(env_id: str, rank: int, seed: int, env_kwargs: Mapping[str, Any], in_subprocess: bool) -> Any:
+    """What SB3's ``make_vec_env`` builds for env ``rank`` (same seeding), with a :func:`_monitor_class` monitor.
+
+    In a subprocess the env ignores SIGINT and SIGTERM: the parent, which saves the run, stops it.
+    """
+    kwargs = dict(env_kwargs)
+
+    def _init() -> Any:
+        import gymnasium as gym
+
+        if in_subprocess:
+            import signal
+
+            for s in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(s, signal.SIG_IGN)
+        try:
+            env = gym.make(env_id, **{"render_mode": "rgb_array", **kwargs})
+        except TypeError:
+            env = gym.make(env_id, **kwargs)
+        env.action_space.seed(seed + rank)
+        return _monitor_class()(env, filename=None, info_keywords=MONITOR_INFO_KEYWORDS)
+
+    return _init
+
+
 def make_training_env(env_id: str, n_envs: int, seed: int, env_kwargs: Mapping[str, Any] | None = None, *,
                       monitor_dir: str | Path | None = None, vec_env: str = "native") -> Any:
     """The vectorised training (or evaluation) env: ``n_envs`` copies of ``env_id``, each in a Monitor.
@@ -571,11 +687,12 @@ def make_training_env(env_id: str, n_envs: int, seed: int, env_kwargs: Mapping[s
         n_envs: Number of envs.
         seed: Seed of the first env.
         env_kwargs: Keyword arguments of each env (``time_limit`` also sets the step limit).
-        monitor_dir: Folder of the monitor files (``None``: not written).
+        monitor_dir: Folder of the monitor files (``None``: none yet, see :func:`open_monitor_logs`).
         vec_env: ``native`` (the project's batched env: all envs stepped together by
             one kernel, :class:`softsoil_env.sb3.SB3VecEnv`), ``dummy`` (SB3's
-            DummyVecEnv of single envs) or ``subproc`` (one process each). The three
-            give the same episodes for the same seed.
+            DummyVecEnv of single envs) or ``subproc`` (one process each, ignoring
+            SIGINT and SIGTERM: the training process stops them). The three give the
+            same episodes for the same seed.
 
     Returns:
         An SB3 ``VecEnv``.
@@ -583,28 +700,78 @@ def make_training_env(env_id: str, n_envs: int, seed: int, env_kwargs: Mapping[s
     Raises:
         AgentError: the env cannot be made with these arguments.
     """
-    from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     kw = gym_make_kwargs(env_kwargs)
     make_env(env_id, env_kwargs).close()  # fail here, with a clear message, rather than inside a subprocess
     import gymnasium as gym
 
+    venv: Any
     if vec_env == "native" and gym.spec(env_id).vector_entry_point is not None:
         from stable_baselines3.common.vec_env import VecMonitor
 
         from softsoil_env.sb3 import SB3VecEnv
 
-        venv = SB3VecEnv(env_id, n_envs=n_envs, seed=seed, **kw)
-        filename = None
-        if monitor_dir is not None:
-            Path(monitor_dir).mkdir(parents=True, exist_ok=True)
-            filename = str(Path(monitor_dir) / "train")  # -> train.monitor.csv, all envs
-        return VecMonitor(venv, filename, info_keywords=MONITOR_INFO_KEYWORDS)
-    return make_vec_env(_importable_id(env_id), n_envs=n_envs, seed=seed, env_kwargs=kw,
-                        monitor_dir=None if monitor_dir is None else str(monitor_dir),
-                        monitor_kwargs={"info_keywords": MONITOR_INFO_KEYWORDS},
-                        vec_env_cls=SubprocVecEnv if vec_env == "subproc" else DummyVecEnv)
+        venv = VecMonitor(SB3VecEnv(env_id, n_envs=n_envs, seed=seed, **kw), None,
+                          info_keywords=MONITOR_INFO_KEYWORDS)
+    else:
+        fns = [_env_fn(_importable_id(env_id), i, seed, kw, vec_env == "subproc") for i in range(n_envs)]
+        venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
+        venv.seed(seed)
+    if monitor_dir is not None:
+        open_monitor_logs(venv, monitor_dir)
+    return venv
+
+
+def _base_venv(venv: Any) -> Any:
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    while isinstance(venv, VecEnvWrapper):
+        venv = venv.venv
+    return venv
+
+
+def open_monitor_logs(venv: Any, monitor_dir: str | Path, append: bool = False) -> None:
+    """Start writing the episodes of a :func:`make_training_env` env to ``monitor_dir``.
+
+    ``train.monitor.csv`` for the native batched env (one file for all envs),
+    ``<i>.monitor.csv`` for each env otherwise. ``append``: after the rows already there
+    (a resumed run; the ``t`` column of the new rows counts from the resume).
+    """
+    from stable_baselines3.common.monitor import ResultsWriter
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
+
+    folder = Path(monitor_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    v = venv
+    while isinstance(v, VecEnvWrapper):
+        if isinstance(v, VecMonitor):
+            if v.results_writer is not None:
+                v.results_writer.close()
+            spec = getattr(v.venv, "spec", None)
+            env_id = spec.id if spec is not None else None
+            v.results_writer = ResultsWriter(str(folder / "train"), header={"t_start": v.t_start,
+                                                                             "env_id": str(env_id)},
+                                             extra_keys=v.info_keywords, override_existing=not append)
+            return
+        v = v.venv
+    for i in range(v.num_envs):
+        v.env_method("open_log", str(folder / str(i)), append, indices=[i])
+
+
+def _env_generators(venv: Any) -> list[dict[str, Any]] | None:
+    """The state of each training env's episode generator (``np_random``), or ``None`` where it cannot be read."""
+    try:
+        return [g.bit_generator.state for g in venv.get_attr("np_random")]
+    except Exception:  # an env without np_random; a subprocess that cannot send it
+        return None
+
+
+def _set_env_generators(venv: Any, states: Sequence[Mapping[str, Any]]) -> None:
+    for i, st in enumerate(states):
+        gen = np.random.Generator(getattr(np.random, str(st["bit_generator"]))())
+        gen.bit_generator.state = dict(st)
+        venv.set_attr("np_random", gen, indices=[i])
 
 
 # --------------------------------------------------------------------------- callbacks
@@ -619,20 +786,22 @@ def _tensorboard_available() -> bool:
 
 
 def _callbacks() -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
     class TqdmProgress(BaseCallback):
         """A plain tqdm progress bar over env steps (SB3's own bar needs rich)."""
 
-        def __init__(self, total: int) -> None:
+        def __init__(self, total: int, initial: int = 0) -> None:
             super().__init__()
             self.total = total
+            self.initial = initial
             self.bar: Any = None
 
         def _on_training_start(self) -> None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=self.total, desc=PROG, unit="step", file=sys.stderr, dynamic_ncols=True)
+            self.bar = tqdm(total=self.total, initial=self.initial, desc=PROG, unit="step", file=sys.stderr,
+                            dynamic_ncols=True)
 
         def _on_step(self) -> bool:
             if self.bar is not None:
@@ -654,26 +823,112 @@ def _callbacks() -> Any:
 
         def _on_step(self) -> bool:
             save_policy_dir(self.model, self.folder, {**self.meta, "timesteps": int(self.num_timesteps),
+                                                      "interrupted": False,
                                                       "best_mean_reward": float(getattr(self.parent,
                                                                                         "best_mean_reward", 0.0))})
             return True
 
-    return TqdmProgress, SavePolicyDir
+    class StopOnSignal(BaseCallback):
+        """Ends ``learn`` at the step after a stop signal (:class:`agents.common.GracefulStop`); says when it starts."""
+
+        def __init__(self, stop: GracefulStop, log: Any) -> None:
+            super().__init__()
+            self.stop = stop
+            self.log = log
+
+        def _on_training_start(self) -> None:
+            print(f"{PROG}: training from step {self.model.num_timesteps} (pid {os.getpid()}; SIGINT or SIGTERM "
+                  "stops it and saves)", file=self.log, flush=True)
+
+        def _on_step(self) -> bool:
+            return not self.stop.requested
+
+    class Checkpoints(BaseCallback):
+        """Every ``every`` calls (``checkpoint_freq`` env steps over the envs), a policy directory
+        ``checkpoints/model_<steps>_steps/`` (model, statistics, meta, resume state), written whole."""
+
+        def __init__(self, folder: Path, every: int, meta: dict[str, Any], wall: Any) -> None:
+            super().__init__()
+            self.folder = folder
+            self.every = every
+            self.meta = meta
+            self.wall = wall
+
+        def _on_step(self) -> bool:
+            if self.n_calls % self.every == 0:
+                steps = int(self.num_timesteps)
+                save_checkpoint(self.model, self.folder / f"model_{steps}_steps",
+                                {**self.meta, "timesteps": steps, "interrupted": False, "checkpoint": True,
+                                 "wall_s": round(self.wall(), 2)})
+            return True
+
+    class AtomicEval(EvalCallback):
+        """SB3's EvalCallback whose ``evaluations.npz`` is written to a temporary file, then renamed."""
+
+        def __init__(self, *args: Any, **kwargs: Any) -> None:
+            super().__init__(*args, **kwargs)
+            self.final_path: str | None = None
+            if self.log_path is not None:
+                self.final_path = self.log_path + ".npz"
+                self.log_path = os.path.join(os.path.dirname(self.log_path), ".evaluations.tmp")
+
+        def _on_step(self) -> bool:
+            go = super()._on_step()
+            if self.log_path is not None and self.final_path is not None and os.path.exists(self.log_path + ".npz"):
+                os.replace(self.log_path + ".npz", self.final_path)
+            return bool(go)
+
+    return TqdmProgress, SavePolicyDir, StopOnSignal, Checkpoints, AtomicEval
 
 
-def save_policy_dir(model: Any, folder: Path, meta: Mapping[str, Any]) -> list[Path]:
-    """``model.zip``, ``vecnormalize.pkl`` (when the model's env normalises) and ``meta.json`` in ``folder``."""
+def _resume_state(model: Any) -> dict[str, Any]:
+    """What a resumed run needs beyond the model file: the random generators' states and SB3's counters."""
+    import random
+
+    import torch
+
+    space_rng = getattr(model.action_space, "_np_random", None)
+    return {"timesteps": int(model.num_timesteps), "torch": torch.get_rng_state(), "numpy": np.random.get_state(),  # noqa: NPY002  (SB3 seeds it)
+            "python": random.getstate(), "action_space": None if space_rng is None else space_rng.bit_generator.state,
+            "envs": _env_generators(model.get_env()) if model.get_env() is not None else None,
+            "n_updates": int(getattr(model, "_n_updates", 0)), "episode_num": int(getattr(model, "_episode_num", 0))}
+
+
+def save_policy_dir(model: Any, folder: Path, meta: Mapping[str, Any], *, resume_state: bool = False,
+                    replay_buffer: bool = False) -> list[Path]:
+    """``model.zip``, ``vecnormalize.pkl`` (when the model's env normalises) and ``meta.json`` in ``folder``.
+
+    Each file is written atomically (:func:`agents.common.atomic_open`), ``meta.json``
+    last. ``resume_state``: also ``resume_state.pkl`` (:data:`RESUME_FILE`: the random
+    generators' states, for ``--resume``); ``replay_buffer``: also SAC's replay buffer
+    (:data:`REPLAY_FILE`).
+    """
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / MODEL_FILE]
-    model.save(folder / MODEL_FILE)
+    with atomic_open(folder / MODEL_FILE, "wb") as fh:
+        model.save(fh)
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        vn.save(str(folder / VECNORM_FILE))
+        with atomic_open(folder / VECNORM_FILE, "wb") as fh:
+            pickle.dump(vn, fh)  # what VecNormalize.save writes
         written.append(folder / VECNORM_FILE)
-    with open(folder / META_FILE, "w", encoding="utf-8") as fh:
-        json.dump({**meta, "normalize": vn is not None}, fh, indent=2, sort_keys=True, default=str)
+    if resume_state:
+        with atomic_open(folder / RESUME_FILE, "wb") as fh:
+            pickle.dump(_resume_state(model), fh)
+        written.append(folder / RESUME_FILE)
+    if replay_buffer and getattr(model, "replay_buffer", None) is not None:
+        with atomic_open(folder / REPLAY_FILE, "wb") as fh:
+            model.save_replay_buffer(fh)
+        written.append(folder / REPLAY_FILE)
+    atomic_write_json(folder / META_FILE, {**meta, "normalize": vn is not None})
     written.append(folder / META_FILE)
     return written
+
+
+def save_checkpoint(model: Any, folder: Path, meta: Mapping[str, Any]) -> None:
+    """A checkpoint: a policy directory with its resume state (:func:`save_policy_dir`), appearing whole."""
+    with atomic_dir(folder) as tmp:
+        save_policy_dir(model, tmp, meta, resume_state=True)
 
 
 # --------------------------------------------------------------------------- training
@@ -714,21 +969,245 @@ def build_model(cfg: TrainConfig, venv: Any, tensorboard_log: str | None = None,
     try:
         return cls(policy, venv, seed=cfg.seed, device=cfg.device, tensorboard_log=tensorboard_log,
                    verbose=verbose, **algo_kwargs(cfg))
-    except (TypeError, ValueError, AssertionError) as err:
-        raise AgentError(f"{cfg.algo} with {cfg.source or 'config'}: {err}") from None
+    except (TypeError, ValueError, AssertionError, KeyError) as err:
+        raise AgentError(f"{cfg.source or 'config'}: {cfg.algo} with the {cfg.env_id} block: {err}") from None
+
+
+@dataclass(frozen=True)
+class ResumePlan:
+    """Where ``--resume`` continues a run from (:func:`resume_plan`)."""
+
+    source: Path
+    """The policy directory to continue from: the run directory, or its latest checkpoint."""
+    meta: dict[str, Any]
+    """Its ``meta.json``."""
+    timesteps: int
+    """Env steps done there."""
+    restart: bool
+    """Start over in the same directory (stopped while cloning, or killed before anything was saved)."""
+
+
+def run_meta(out: Path) -> dict[str, Any] | None:
+    """``out/meta.json`` as a mapping, ``None`` when there is none.
+
+    Raises:
+        AgentError: unreadable.
+    """
+    path = out / META_FILE
+    if not path.is_file():
+        return None
+    try:
+        meta = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as err:
+        raise AgentError(f"--out {str(out)!r}: cannot read {META_FILE} ({err})") from None
+    if not isinstance(meta, dict):
+        raise AgentError(f"--out {str(out)!r}: {META_FILE} is not a mapping")
+    return meta
+
+
+def latest_checkpoint(out: Path) -> Path | None:
+    """The checkpoint directory of ``out`` with the most steps (one with a ``meta.json``), or ``None``."""
+    best: tuple[int, Path] | None = None
+    folder = out / "checkpoints"
+    if folder.is_dir():
+        for d in folder.iterdir():
+            parts = d.name.split("_")
+            if d.is_dir() and len(parts) == 3 and parts[0] == "model" and parts[1].isdigit() \
+                    and (d / META_FILE).is_file() and (best is None or int(parts[1]) > best[0]):
+                best = (int(parts[1]), d)
+    return None if best is None else best[1]
+
+
+def resume_plan(out: Path, cfg: TrainConfig) -> ResumePlan:
+    """What ``--resume`` of the run in ``out`` to ``cfg.n_timesteps`` steps starts from.
+
+    The run directory's own model (written when it stopped) if there is one, else its
+    latest checkpoint (a run killed without saving, e.g. by SIGKILL), else a start
+    anew in the same directory.
+
+    Raises:
+        AgentError: the run is of another algorithm or env, is complete, or its files are missing.
+    """
+    meta, source = run_meta(out), out
+    if meta is None:
+        ckpt = latest_checkpoint(out)
+        if ckpt is None:
+            return ResumePlan(source=out, meta={}, timesteps=0, restart=True)
+        source, meta = ckpt, run_meta(ckpt) or {}
+    for key, ours in (("algo", cfg.algo), ("env_id", cfg.env_id)):
+        if key in meta and meta[key] != ours:
+            raise AgentError(f"--resume: the run in {str(out)!r} has {key} {meta[key]!r}; its config gives {ours!r}")
+    if meta.get("phase") == "pretrain":
+        return ResumePlan(source=source, meta=meta, timesteps=0, restart=True)
+    done = int(meta.get("timesteps", 0))
+    if done >= cfg.n_timesteps:
+        raise AgentError(f"--resume: the run in {str(out)!r} has done {done} of its {cfg.n_timesteps} steps "
+                         f"({'interrupted' if meta.get('interrupted') else 'complete'}); give --timesteps N with N > "
+                         f"{done} to train it further")
+    needed = [MODEL_FILE] + ([VECNORM_FILE] if meta.get("normalize", cfg.normalize) else [])
+    missing = [f for f in needed if not (source / f).is_file()]
+    if missing:
+        raise AgentError(f"--resume: {str(source)!r} lacks {missing}")
+    return ResumePlan(source=source, meta=meta, timesteps=done, restart=False)
+
+
+def _normalized_env(cfg: TrainConfig, venv: Any, stats_from: Path | None, what: str) -> Any:
+    """``venv`` under ``VecNormalize`` (when ``cfg.normalize``): fresh statistics, or those in ``stats_from``.
+
+    Loaded statistics keep their running means and variances; the config's ``normalize``
+    arguments (``norm_obs``, ``norm_reward``, ``clip_obs``, ``clip_reward``, ``gamma``,
+    ``epsilon``) apply over those stored with them.
+    """
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    if not cfg.normalize:
+        return venv
+    kw = {"norm_obs": True, "norm_reward": True, **cfg.normalize_kwargs}
+    if stats_from is None:
+        return VecNormalize(venv, **kw)
+    path = stats_from / VECNORM_FILE
+    try:
+        vn = VecNormalize.load(str(path), venv)
+    except Exception as err:  # a corrupt pickle raises many kinds
+        raise AgentError(f"{what} {str(stats_from)!r}: cannot load {VECNORM_FILE} ({type(err).__name__}: "
+                         f"{err})") from None
+    vn.training = True
+    for k, v in kw.items():
+        setattr(vn, k, v)
+    return vn
+
+
+def _warm_start(cfg: TrainConfig, model: Any, meta: dict[str, Any]) -> None:
+    """``init_from``: the network weights of that policy directory (and ``init_log_std``)."""
+    import torch
+
+    from agents.nets import adapt_state_dict
+
+    assert cfg.init_from is not None
+    where = f"init_from {str(cfg.init_from)!r}"
+    try:
+        start = _algo_class(cfg.algo).load(str(cfg.init_from / MODEL_FILE), device=cfg.device)
+    except Exception as err:  # a corrupt zip raises many kinds
+        raise AgentError(f"{where}: cannot load {MODEL_FILE} as {cfg.algo} ({type(err).__name__}: {err})") from None
+    try:
+        model.policy.load_state_dict(adapt_state_dict(start.policy.state_dict(), model.policy))
+    except RuntimeError as err:
+        raise AgentError(f"{where}: its network does not fit this config ({err})") from None
+    meta["init_from"] = str(cfg.init_from)
+    if cfg.init_log_std is not None:
+        log_std = getattr(model.policy, "log_std", None)
+        if log_std is None:
+            raise AgentError(f"init_log_std: the {cfg.algo} policy has no log_std parameter")
+        with torch.no_grad():
+            log_std.fill_(cfg.init_log_std)
+        meta["init_log_std"] = cfg.init_log_std
+
+
+def _continue_from(model: Any, plan: ResumePlan, log: Any) -> None:
+    """Load the stopped run into the freshly built ``model``: weights, optimiser states, counters, generators."""
+    import random
+
+    import torch
+    from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
+
+    path = plan.source / MODEL_FILE
+    try:
+        data, params, variables = load_from_zip_file(path, device=model.device)
+        model.set_parameters(params, exact_match=True, device=model.device)
+    except Exception as err:
+        raise AgentError(f"--resume: cannot load {str(path)!r} ({type(err).__name__}: {err})") from None
+    for name, value in (variables or {}).items():  # SAC's entropy coefficient
+        if value is not None:
+            recursive_setattr(model, f"{name}.data", value.data)
+    model.num_timesteps = plan.timesteps
+    for key in ("_n_updates", "_episode_num"):
+        if data and key in data:
+            setattr(model, key, data[key])
+    state_path = plan.source / RESUME_FILE
+    if not state_path.is_file():
+        print(f"{PROG}: note: {state_path} missing: random generators start from the seed again", file=log)
+    else:
+        try:
+            with open(state_path, "rb") as fh:
+                st = pickle.load(fh)
+        except Exception as err:
+            raise AgentError(f"--resume: cannot load {str(state_path)!r} ({type(err).__name__}: {err})") from None
+        torch.set_rng_state(st["torch"])
+        np.random.set_state(st["numpy"])  # noqa: NPY002  (SB3 seeds the legacy global generator)
+        random.setstate(st["python"])
+        if st.get("action_space") is not None:
+            model.action_space.np_random.bit_generator.state = st["action_space"]
+        if st.get("envs") is not None and len(st["envs"]) == model.get_env().num_envs:
+            _set_env_generators(model.get_env(), st["envs"])
+            _base_venv(model.get_env())._reset_seeds()  # the first reset continues each env's generator
+    replay = plan.source / REPLAY_FILE
+    if replay.is_file() and hasattr(model, "load_replay_buffer"):
+        try:
+            model.load_replay_buffer(replay)
+        except Exception as err:
+            raise AgentError(f"--resume: cannot load {str(replay)!r} ({type(err).__name__}: {err})") from None
+
+
+def _csv_logger(path: Path, append: bool) -> Any:
+    """SB3's CSV log output; ``append``: after the rows of ``path`` (its columns kept, new ones added)."""
+    from stable_baselines3.common.logger import CSVOutputFormat
+
+    class AppendingCSV(CSVOutputFormat):
+        def __init__(self, filename: str) -> None:
+            if not (append and os.path.isfile(filename) and os.path.getsize(filename) > 0):
+                super().__init__(filename)
+                return
+            self.file = open(filename, "r+")  # closed by the logger
+            header = self.file.readline().strip()
+            self.keys = header.split(",") if header else []
+            self.file.seek(0, os.SEEK_END)
+            self.separator = ","
+            self.quotechar = '"'
+
+    return AppendingCSV(str(path))
+
+
+def _logger(out: Path, tensorboard: bool, append: bool) -> Any:
+    from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+
+    formats = [_csv_logger(out / "progress.csv", append)]
+    if tensorboard:
+        formats.append(TensorBoardOutputFormat(str(out / "tb")))
+    return Logger(folder=str(out), output_formats=formats)
+
+
+def _eval_history(cb: Any, folder: Path) -> None:
+    """A resumed run's evaluations so far (``eval/evaluations.npz``) and best mean reward, into ``cb``."""
+    path = folder / "evaluations.npz"
+    if not path.is_file():
+        return
+    with np.load(path) as f:
+        cb.evaluations_timesteps = [int(t) for t in f["timesteps"]]
+        cb.evaluations_results = [list(map(float, r)) for r in f["results"]]
+        cb.evaluations_length = [list(map(int, r)) for r in f["ep_lengths"]]
+    if cb.evaluations_results:
+        cb.best_mean_reward = max(float(np.mean(r)) for r in cb.evaluations_results)
 
 
 def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progress_bar: bool = True,
           extra_callbacks: Sequence[Any] = (), verbose: int = 0, log: Any = None,
-          command: str | None = None) -> TrainResult:
+          command: str | None = None, resume: bool = False, overwrite: bool = False) -> TrainResult:
     """Train ``cfg`` and write everything into ``out`` (see the module docstring for the layout).
 
-    A ``KeyboardInterrupt`` during training (Ctrl-C, or raised by one of
-    ``extra_callbacks``) stops it; the model, statistics and ``meta.json`` (with
-    ``"interrupted": true``) are saved and the result says so.
+    Everything that can fail on bad input (the config, the envs and their arguments,
+    the normalisation, the model, ``init_from``, the teacher) is built before ``out``
+    is created or touched: a failed start leaves the disk as it was. A directory that
+    holds anything is refused unless ``resume`` (continue the run in it) or
+    ``overwrite`` (move it aside to ``out.old-<time>`` first).
+
+    SIGINT and SIGTERM (and a ``KeyboardInterrupt`` raised by one of
+    ``extra_callbacks``) stop training at the next step; the model, statistics,
+    resume state and ``meta.json`` (``"interrupted": true``, ``"stopped_by"``) are saved
+    and the result says so. A stop while cloning saves the partly cloned policy
+    (``"phase": "pretrain"``).
 
     Args:
-        cfg: The configuration.
+        cfg: The configuration (for ``resume``, the run's own: :func:`resume_config`).
         out: Output folder (created).
         tensorboard: Write TensorBoard logs to ``out/tb`` (skipped, with a note, without tensorboard).
         progress_bar: Show a progress bar on stderr.
@@ -736,124 +1215,203 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
         verbose: SB3 verbosity.
         log: Where notes go (default stderr).
         command: The command line, recorded in ``meta.json``.
+        resume: Continue the run in ``out`` (see :func:`resume_plan`) to ``cfg.n_timesteps`` steps.
+        overwrite: Move a non-empty ``out`` aside before starting.
 
     Raises:
         AgentError: bad configuration or output folder.
+        StopRequested: a stop signal before training began (nothing written).
     """
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
-    from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from agents.nets import adapt_state_dict
+    from stable_baselines3.common.callbacks import CallbackList
 
     log = log or sys.stderr
     out = Path(out)
-    try:
-        for sub in ("checkpoints", "eval", "monitor"):
-            (out / sub).mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise AgentError(f"--out {str(out)!r}: cannot create the folder ({err})") from None
-    if (out / MODEL_FILE).exists():
-        print(f"{PROG}: note: {out} already holds a run: its files are overwritten", file=log)
+    held = check_run_dir(out, resume=resume, overwrite=overwrite)
+    plan = resume_plan(out, cfg) if resume else None
+    algo_kwargs(cfg)
+    fresh = plan is None or plan.restart
     warning = _seed_warning(cfg)
     if warning:
         print(f"{PROG}: warning: {warning}", file=log)
+    use_tb = tensorboard and _tensorboard_available()
+    if tensorboard and not use_tb:
+        print(f"{PROG}: note: --tensorboard: the tensorboard package is not installed; no TensorBoard logs "
+              "(pip install tensorboard)", file=log)
     torch.set_num_threads(cfg.torch_threads)
-
-    if cfg.source is not None:
-        shutil.copyfile(cfg.source, out / CONFIG_FILE)
-    else:
-        with open(out / CONFIG_FILE, "w", encoding="utf-8") as fh:
-            yaml.safe_dump({cfg.env_id: cfg.hyperparams, SOFTSOIL_KEY: {"algo": cfg.algo, "seed": cfg.seed,
-                                                                        "env_kwargs": cfg.env_kwargs}}, fh)
+    TqdmProgress, SavePolicyDir, StopOnSignal, Checkpoints, AtomicEval = _callbacks()
     meta: dict[str, Any] = {"algo": cfg.algo, "env_id": cfg.env_id, "env_kwargs": cfg.env_kwargs, "seed": cfg.seed,
                             "eval_seed": cfg.eval_seed, "n_envs": cfg.n_envs, "n_timesteps": cfg.n_timesteps,
                             "config": str(cfg.source) if cfg.source else None, "versions": _versions(),
-                            "command": command}
+                            "command": command, "bounded_mean": cfg.bounded_mean}
+    if plan is not None and plan.meta:
+        keep = ("config", "command", "init_from", "init_log_std", "pretrain", "resumes", "wall_s")
+        meta.update({k: plan.meta[k] for k in keep if k in plan.meta})
+        meta["resumes"] = [*meta.get("resumes", []), {"from_timesteps": plan.timesteps, "from": str(plan.source),
+                                                      "restart": plan.restart, "command": command,
+                                                      "at": time.strftime("%Y-%m-%dT%H:%M:%S")}]
+    previous_wall = float(meta.pop("wall_s", 0.0) or 0.0) if not fresh else 0.0
 
-    venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, monitor_dir=out / "monitor",
-                             vec_env=cfg.vec_env)
-    if cfg.normalize:
-        if cfg.init_from is not None:
-            venv = VecNormalize.load(str(cfg.init_from / VECNORM_FILE), venv)
-            venv.training, venv.norm_reward = True, True
+    with GracefulStop() as stop, contextlib.ExitStack() as closing:
+        # 1. Build everything; nothing is written yet.
+        venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, vec_env=cfg.vec_env)
+        closing.callback(venv.close)
+        if not fresh:
+            assert plan is not None
+            venv = _normalized_env(cfg, venv, plan.source, "--resume")
         else:
-            venv = VecNormalize(venv, **{"norm_obs": True, "norm_reward": True, **cfg.normalize_kwargs})
-    tb_dir = None
-    if tensorboard:
-        if _tensorboard_available():
-            tb_dir = str(out / "tb")
-        else:
-            print(f"{PROG}: note: --tensorboard: the tensorboard package is not installed; no TensorBoard logs "
-                  "(pip install tensorboard)", file=log)
-    model = build_model(cfg, venv, tensorboard_log=tb_dir, verbose=verbose)
-    if cfg.init_from is not None:
-        start = _algo_class(cfg.algo).load(str(cfg.init_from / MODEL_FILE), device=cfg.device)
+            venv = _normalized_env(cfg, venv, cfg.init_from, "init_from")
+        model = build_model(cfg, venv, verbose=verbose)
+        if not fresh:
+            assert plan is not None
+            _continue_from(model, plan, log)
+        elif cfg.init_from is not None:
+            _warm_start(cfg, model, meta)
+        eval_venv = None
+        if cfg.eval_freq > 0:
+            eval_venv = make_training_env(cfg.env_id, 1, cfg.eval_seed, cfg.env_kwargs)
+            closing.callback(eval_venv.close)
+            if cfg.normalize:
+                from stable_baselines3.common.vec_env import VecNormalize
+
+                eval_kw = {k: v for k, v in cfg.normalize_kwargs.items() if k not in ("norm_reward", "training")}
+                eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **eval_kw)
+        if cfg.pretrain is not None and fresh:
+            from agents.baselines import make_baseline
+
+            probe = make_env(cfg.env_id, cfg.env_kwargs)
+            try:
+                make_baseline(cfg.pretrain.teacher, probe)
+            except AgentError as err:
+                raise AgentError(f"{cfg.source or 'config'}: {SOFTSOIL_KEY}.pretrain.teacher: {err}") from None
+            finally:
+                probe.close()
+
+        # 2. The run directory (signals only recorded: it is written whole).
+        with stop.deferred():
+            if held and not resume:
+                aside = move_aside(out)
+                print(f"{PROG}: note: --overwrite: the previous contents of {out} moved to {aside}", file=log)
+            try:
+                for sub in ("checkpoints", "eval", "monitor"):
+                    (out / sub).mkdir(parents=True, exist_ok=True)
+            except OSError as err:
+                raise AgentError(f"--out {str(out)!r}: cannot create the folder ({err})") from None
+            if not resume:
+                if cfg.source is not None:
+                    atomic_write_bytes(out / CONFIG_FILE, cfg.source.read_bytes())
+                else:
+                    atomic_write_text(out / CONFIG_FILE, yaml.safe_dump({cfg.env_id: cfg.hyperparams,
+                                                                         SOFTSOIL_KEY: cfg.softsoil}))
+            open_monitor_logs(venv, out / "monitor", append=resume)
+            model.set_logger(_logger(out, use_tb, append=resume))
+
+        t0 = time.perf_counter()
+
+        def wall() -> float:
+            return previous_wall + time.perf_counter() - t0
+
+        callbacks: list[Any] = [StopOnSignal(stop, log)]
+        use_rich = progress_bar and _rich_available()
+        if progress_bar and not use_rich:
+            print(f"{PROG}: note: rich is not installed: plain tqdm progress bar (pip install rich for SB3's)",
+                  file=log)
+            callbacks.append(TqdmProgress(cfg.n_timesteps, model.num_timesteps))
+        if cfg.checkpoint_freq > 0:
+            callbacks.append(Checkpoints(out / "checkpoints", max(cfg.checkpoint_freq // cfg.n_envs, 1), meta, wall))
+        if eval_venv is not None:
+            ev_cb = AtomicEval(eval_venv, n_eval_episodes=cfg.eval_episodes,
+                               eval_freq=max(cfg.eval_freq // cfg.n_envs, 1), log_path=str(out / "eval"),
+                               best_model_save_path=None, deterministic=True, verbose=verbose,
+                               callback_on_new_best=SavePolicyDir(out / "eval" / "best", meta))
+            if not fresh:
+                _eval_history(ev_cb, out / "eval")
+            callbacks.append(ev_cb)
+        callbacks.extend(extra_callbacks)
+        for cb in callbacks:  # a resumed run keeps the cadence of evaluations and checkpoints
+            cb.n_calls = model.num_timesteps // cfg.n_envs
+
+        # 3. Train.
+        interrupted, phase = False, "train"
+        start_steps = int(model.num_timesteps)
         try:
-            model.policy.load_state_dict(adapt_state_dict(start.policy.state_dict(), model.policy))
-        except RuntimeError as err:
-            raise AgentError(f"init_from {str(cfg.init_from)!r}: its network does not fit this config "
-                             f"({err})") from None
-        meta["init_from"] = str(cfg.init_from)
-        if cfg.init_log_std is not None:
-            log_std = getattr(model.policy, "log_std", None)
-            if log_std is None:
-                raise AgentError(f"init_log_std: the {cfg.algo} policy has no log_std parameter")
-            with torch.no_grad():
-                log_std.fill_(cfg.init_log_std)
-            meta["init_log_std"] = cfg.init_log_std
-    meta["bounded_mean"] = cfg.bounded_mean
-    if cfg.pretrain is not None:
-        print(f"{PROG}: pretraining: cloning {cfg.pretrain.teacher!r} over {cfg.pretrain.steps} steps", file=log)
-        meta["pretrain"] = behaviour_clone(model, venv, cfg.pretrain, cfg.env_id, cfg.env_kwargs, cfg.seed,
-                                           float(cfg.hyperparams.get("gamma", 0.99)))
-        save_policy_dir(model, out / "pretrained", {**meta, "timesteps": 0, "interrupted": False})
-        print(f"{PROG}: pretrained: action MSE {meta['pretrain']['action_mse']:.4f}, value MSE "
-              f"{meta['pretrain']['value_mse']:.4f} -> {out / 'pretrained'}", file=log)
-    model.set_logger(configure(str(out), ["csv"] + (["tensorboard"] if tb_dir else [])))
+            if cfg.pretrain is not None and fresh and not stop.requested:
+                phase = "pretrain"
+                print(f"{PROG}: pretraining: cloning {cfg.pretrain.teacher!r} over {cfg.pretrain.steps} steps "
+                      f"(pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log, flush=True)
+                meta["pretrain"] = behaviour_clone(model, venv, cfg.pretrain, cfg.env_id, cfg.env_kwargs, cfg.seed,
+                                                   float(cfg.hyperparams.get("gamma", 0.99)))
+                with stop.deferred():
+                    save_policy_dir(model, out / "pretrained", {**meta, "timesteps": 0, "interrupted": False})
+                print(f"{PROG}: pretrained: action MSE {meta['pretrain']['action_mse']:.4f}, value MSE "
+                      f"{meta['pretrain']['value_mse']:.4f} -> {out / 'pretrained'}", file=log)
+                phase = "train"
+            if not stop.requested:
+                with stop.polled():
+                    model.learn(total_timesteps=cfg.n_timesteps - model.num_timesteps,
+                                callback=CallbackList(callbacks), progress_bar=use_rich,
+                                reset_num_timesteps=fresh)
+            interrupted = stop.requested
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            for cb in callbacks:
+                if isinstance(cb, TqdmProgress):
+                    cb.on_training_end()
 
-    TqdmProgress, SavePolicyDir = _callbacks()
-    callbacks: list[Any] = []
-    use_rich = progress_bar and _rich_available()
-    if progress_bar and not use_rich:
-        print(f"{PROG}: note: rich is not installed: plain tqdm progress bar (pip install rich for SB3's)", file=log)
-        callbacks.append(TqdmProgress(cfg.n_timesteps))
-    if cfg.checkpoint_freq > 0:
-        callbacks.append(CheckpointCallback(save_freq=max(cfg.checkpoint_freq // cfg.n_envs, 1),
-                                            save_path=str(out / "checkpoints"), name_prefix="model",
-                                            save_vecnormalize=cfg.normalize))
-    eval_venv = None
-    if cfg.eval_freq > 0:
-        eval_venv = make_training_env(cfg.env_id, 1, cfg.eval_seed, cfg.env_kwargs)
-        if cfg.normalize:
-            eval_kw = {k: v for k, v in cfg.normalize_kwargs.items() if k not in ("norm_reward", "training")}
-            eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **eval_kw)
-        callbacks.append(EvalCallback(eval_venv, n_eval_episodes=cfg.eval_episodes,
-                                      eval_freq=max(cfg.eval_freq // cfg.n_envs, 1), log_path=str(out / "eval"),
-                                      best_model_save_path=None, deterministic=True, verbose=verbose,
-                                      callback_on_new_best=SavePolicyDir(out / "eval" / "best", meta)))
-    callbacks.extend(extra_callbacks)
+        # 4. Save (signals only recorded), then close the envs.
+        with stop.deferred():
+            steps = int(model.num_timesteps)
+            seg = time.perf_counter() - t0
+            rate = (steps - start_steps) / seg if seg > 0 else math.nan
+            save_policy_dir(model, out, {**meta, "timesteps": steps, "interrupted": interrupted, "phase": phase,
+                                         "stopped_by": stop.name if stop.requested else
+                                         ("KeyboardInterrupt" if interrupted else None),
+                                         "wall_s": round(wall(), 2), "steps_per_s": round(rate, 1)},
+                            resume_state=phase == "train",
+                            replay_buffer=interrupted and phase == "train" and cfg.algo == "sac")
+            if not interrupted:
+                with contextlib.suppress(FileNotFoundError):
+                    (out / REPLAY_FILE).unlink()  # a finished run's buffer is not kept (see the docstring)
+            closing.close()
+    return TrainResult(out=out, timesteps=steps, interrupted=interrupted, wall_s=seg, steps_per_s=rate,
+                       signal=stop.signum)
 
-    interrupted = False
-    t0 = time.perf_counter()
-    try:
-        model.learn(total_timesteps=cfg.n_timesteps, callback=CallbackList(callbacks), progress_bar=use_rich)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        for cb in callbacks:
-            if isinstance(cb, TqdmProgress):
-                cb.on_training_end()
-    wall = time.perf_counter() - t0
-    steps = int(model.num_timesteps)
-    rate = steps / wall if wall > 0 else math.nan
-    save_policy_dir(model, out, {**meta, "timesteps": steps, "interrupted": interrupted, "wall_s": round(wall, 2),
-                                 "steps_per_s": round(rate, 1)})
-    venv.close()
-    if eval_venv is not None:
-        eval_venv.close()
-    return TrainResult(out=out, timesteps=steps, interrupted=interrupted, wall_s=wall, steps_per_s=rate)
+
+def resume_config(out: str | Path, config: str | Path | None = None, env_id: str | None = None,
+                  timesteps: int | None = None, seed: int | None = None) -> TrainConfig:
+    """The configuration of the run in ``out``, for ``--resume``: its ``config.yaml``, env id and seed.
+
+    Args:
+        out: The run directory.
+        config: ``--config``, if given: must be the run's (same bytes as ``out/config.yaml``).
+        env_id: ``--env``, if given: must be the run's.
+        timesteps: The new total of env steps (default: the run's ``n_timesteps``).
+        seed: ``--seed``, if given: must be the run's.
+
+    Raises:
+        AgentError: no run there, or an option that contradicts it.
+    """
+    out = Path(out)
+    check_run_dir(out, resume=True)
+    stored = out / CONFIG_FILE
+    if not stored.is_file():
+        raise AgentError(f"--resume: {str(out)!r} has no {CONFIG_FILE}: not a run directory of agents.train")
+    meta = run_meta(out)
+    if meta is None:
+        ckpt = latest_checkpoint(out)
+        meta = (run_meta(ckpt) if ckpt is not None else None) or {}
+    if config is not None:
+        given = config_path(config)
+        if not given.is_file() or given.read_bytes() != stored.read_bytes():
+            raise AgentError(f"--resume with --config {str(config)!r}: not the run's config ({stored}); leave "
+                             "--config out to continue with the run's own")
+    for flag, given_v, key in (("--env", env_id, "env_id"), ("--seed", seed, "seed")):
+        if given_v is not None and key in meta and given_v != meta[key]:
+            raise AgentError(f"--resume with {flag} {given_v!r}: the run has {meta[key]!r}")
+    total = timesteps if timesteps is not None else meta.get("n_timesteps")
+    return config_from_dict(read_yaml(stored), env_id=meta.get("env_id", env_id), timesteps=total,
+                            seed=meta.get("seed", seed), source=stored, check_init_from=False)
 
 
 # --------------------------------------------------------------------------- command line
@@ -862,15 +1420,23 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
 def _parser() -> argparse.ArgumentParser:
     p = CliParser(prog=f"python -m agents.{PROG}",
                 description="Train PPO or SAC (stable-baselines3) on a LAV env from a YAML in the rl-zoo3 layout; "
-                            "writes model.zip, vecnormalize.pkl, checkpoints, evaluations and logs.")
-    p.add_argument("--config", required=True, metavar="PATH_OR_NAME",
-                   help="training YAML, e.g. configs/agents/ppo_dry_sand.yaml, or a shipped name (ppo_dry_sand)")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+                            "writes model.zip, vecnormalize.pkl, checkpoints, evaluations and logs. SIGINT and "
+                            "SIGTERM stop it and save; --resume continues.")
+    p.add_argument("--config", default=None, metavar="PATH_OR_NAME",
+                   help="training YAML, e.g. configs/agents/ppo_dry_sand.yaml, or a shipped name (ppo_dry_sand); "
+                        "required unless --resume (which uses OUT/config.yaml)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="run directory (created; one that holds anything is refused without --resume or --overwrite)")
     p.add_argument("--env", default=None, metavar="ID", help="env block of the YAML (needed only when it has several)")
     p.add_argument("--timesteps", type=int, default=None, metavar="N",
-                   help="env steps to train for, over all envs (default: the YAML's n_timesteps)")
+                   help="env steps to train for, over all envs (default: the YAML's n_timesteps); with --resume the "
+                        "new total")
     p.add_argument("--seed", type=int, default=None, metavar="S",
                    help=f"training seed (default: the YAML's softsoil.seed); keep below {EVALUATION_SEED - 1000}")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the run in OUT (stopped by a signal, or killed: from its latest checkpoint)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="OUT holds a run: move it aside to OUT.old-<time> and start anew")
     p.add_argument("--tensorboard", action="store_true", help="TensorBoard logs in OUT/tb (needs tensorboard)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--verbose", type=int, default=0, choices=(0, 1, 2), help="SB3 verbosity (default 0)")
@@ -878,7 +1444,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry point; returns the exit code (0 done, 2 bad input, 130 interrupted and saved)."""
+    """Command-line entry point; returns the exit code: 0 done, 2 bad input, 128 + the signal number after a stop
+    by a signal (130 SIGINT, 143 SIGTERM; the run saved), 130 after another ``KeyboardInterrupt``."""
     try:
         args = _parser().parse_args(argv)
     except AgentError as err:
@@ -886,20 +1453,34 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as ex:  # --help
         return int(ex.code) if isinstance(ex.code, int) else 0
     try:
-        cfg = load_config(args.config, env_id=args.env, timesteps=args.timesteps, seed=args.seed)
+        if args.resume:
+            cfg = resume_config(args.out, args.config, env_id=args.env, timesteps=args.timesteps, seed=args.seed)
+        elif args.config is None:
+            raise AgentError("--config is required (unless --resume)")
+        else:
+            cfg = load_config(args.config, env_id=args.env, timesteps=args.timesteps, seed=args.seed)
         algo_kwargs(cfg)  # refuse unknown keys before any env is built
-        print(f"{cfg.algo.upper()} on {cfg.env_id}: {cfg.n_timesteps} steps over {cfg.n_envs} envs, seed {cfg.seed}"
-              f"{', env_kwargs ' + str(cfg.env_kwargs) if cfg.env_kwargs else ''} -> {args.out}")
+        print(f"{'resuming ' if args.resume else ''}{cfg.algo.upper()} on {cfg.env_id}: {cfg.n_timesteps} steps "
+              f"over {cfg.n_envs} envs, seed {cfg.seed}"
+              f"{', env_kwargs ' + str(cfg.env_kwargs) if cfg.env_kwargs else ''} -> {args.out}", flush=True)
         command = " ".join(["python -m agents.train", *(argv if argv is not None else sys.argv[1:])])
         result = train(cfg, args.out, tensorboard=args.tensorboard, progress_bar=not args.no_progress,
-                       verbose=args.verbose, command=command)
+                       verbose=args.verbose, command=command, resume=args.resume, overwrite=args.overwrite)
     except AgentError as err:
         return cli_error(PROG, str(err))
+    except KeyboardInterrupt as stopped:  # a signal before training began: nothing was written
+        signum = getattr(stopped, "signum", None)
+        print(f"{PROG}: stopped before training began; nothing written", file=sys.stderr)
+        return stop_exit_code(signum)
     state = "interrupted" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps in {result.wall_s:.1f} s ({result.steps_per_s:.0f} steps/s)")
     print(f"wrote: {result.out / MODEL_FILE}, {result.out / VECNORM_FILE}, {result.out / META_FILE}")
+    if result.interrupted:
+        print(f"resume: python -m agents.train --resume --out {result.out}")
     print(f"evaluate: python -m agents.evaluate --policy stepped slip_control {result.out} --env {cfg.env_id} "
           f"--out {result.out / 'evaluation'}")
+    if result.signal is not None:
+        return stop_exit_code(result.signal)
     return INTERRUPTED_EXIT_CODE if result.interrupted else 0
 
 

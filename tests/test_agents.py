@@ -268,9 +268,10 @@ def test_train_save_load_evaluate(tmp_path: Path) -> None:
     for f in ("model.zip", "vecnormalize.pkl", "meta.json", "config.yaml", "progress.csv",
               "eval/evaluations.npz", "eval/best/model.zip", "eval/best/vecnormalize.pkl", "eval/best/meta.json"):
         assert (run / f).is_file(), f
-    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
-        "model_128_steps.zip", "model_256_steps.zip", "model_vecnormalize_128_steps.pkl",
-        "model_vecnormalize_256_steps.pkl"]
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_128_steps", "model_256_steps"]
+    for ckpt in (run / "checkpoints").iterdir():  # each a policy directory, with what --resume needs
+        assert sorted(p.name for p in ckpt.iterdir()) == ["meta.json", "model.zip", "resume_state.pkl",
+                                                          "vecnormalize.pkl"]
     monitors = list((run / "monitor").glob("*.monitor.csv"))
     assert len(monitors) == 1, monitors  # the native batched env: one monitor for all envs
     episodes = monitors[0].read_text().splitlines()[2:]
