@@ -1,4 +1,4 @@
-"""Atomic writes: a result is the old file or the new one, never half of one."""
+"""Atomic writes: a result is the old file or the new one, never half of one, and the agents write no other way."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 
 from agents.common import atomic_dir, atomic_open, atomic_write_text
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def test_atomic_writes_leave_the_old_file_whole_on_failure(tmp_path: Path) -> None:
@@ -34,3 +36,20 @@ def _umask() -> int:
     mask = os.umask(0o022)
     os.umask(mask)
     return mask
+
+
+def test_the_agents_write_results_only_through_the_atomic_helpers() -> None:
+    """No plain ``open(..., "w")``, ``write_text``, ``savefig(path)``, ``np.save*(path)`` or ``.save(path)`` of a
+    result in agents/ (single_wheel, outside this issue's scope, excepted)."""
+    import re
+
+    pattern = re.compile(r"(?<![\w.])open\([^)]*[\"']w|\.write_text\(|\.write_bytes\(|savefig\((?!fh)"
+                         r"|np\.save\w*\((?!fh)|\.save\((?!fh|.*, fh\)$)")
+    offenders = []
+    for path in sorted((REPO / "agents").glob("*.py")):
+        if path.name in ("single_wheel.py", "common.py"):
+            continue
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            if pattern.search(line) and not line.lstrip().startswith("#"):
+                offenders.append(f"{path.name}:{n}: {line.strip()}")
+    assert offenders == []

@@ -5,6 +5,10 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -107,3 +111,88 @@ def test_an_agent_for_other_spaces_is_refused_by_evaluate(tmp_path: Path) -> Non
     env = make_env("SoftSoil/LAV8x8-DrySand-v0", {"time_limit": 1.0})
     with pytest.raises(AgentError, match=r"trained for 10 observations and 8 actions"):
         ev.load_trained(tmp_path, env)
+
+
+# --------------------------------------------------------------------------- stops, resumes, run directories
+
+REPO = Path(__file__).resolve().parents[1]
+TINY_ARGV = ["--num-envs", "2", "--num-steps", "64", "--num-minibatches", "2", "--update-epochs", "1", "--hidden", "16",
+             "--env-kwargs", "time_limit=1"]
+
+
+def _quiet_main(argv: list[str]) -> tuple[int, str]:
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        rc = pc.main(argv)
+    return rc, err.getvalue()
+
+
+def _one_line(rc: int, err: str) -> None:
+    assert rc == 2 and err.startswith("ppo_cleanrl: error: ") and err.count("\n") == 1, (rc, err)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_a_signal_saves_agent_and_meta_and_resume_completes(tmp_path: Path, signum: int) -> None:
+    """A training subprocess signalled after a few updates exits with 128 + the signal after saving agent.pt and
+    meta.json (interrupted, the last completed update); agents.evaluate loads it; --resume continues the same run
+    from that update to the requested total, its progress rows following on without a gap."""
+    run, log = tmp_path / "run", tmp_path / "stderr.txt"
+    with open(log, "wb") as fh:
+        proc = subprocess.Popen([sys.executable, "-m", "agents.ppo_cleanrl", *TINY_ARGV, "--total-timesteps",
+                                 "100000000", "--out", str(run)], cwd=REPO, stdout=subprocess.DEVNULL, stderr=fh)
+        try:
+            deadline = time.monotonic() + 180.0
+            while log.read_text().count(" steps  return ") < 2:  # two updates done (1-s episodes end in each)
+                assert proc.poll() is None, log.read_text()
+                assert time.monotonic() < deadline, log.read_text()
+                time.sleep(0.2)
+            proc.send_signal(signum)
+            rc = proc.wait(timeout=120)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert rc == 128 + signum, log.read_text()
+    meta = json.loads((run / pc.META_FILE).read_text())
+    assert meta["interrupted"] is True and meta["stopped_by"] == signal.Signals(signum).name
+    done, updates = meta["timesteps"], meta["iterations"]
+    assert updates >= 2 and done == updates * 128
+    with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+        rc = ev.main(["--policy", str(run), "--episodes", "1", "--env-kwargs", "time_limit=1", "--out",
+                      str(tmp_path / "eval"), "--no-plots"])
+    assert rc == 0
+    total = done + 3 * 128
+    rc, err = _quiet_main(["--resume", "--out", str(run), "--total-timesteps", str(total)])
+    assert rc == 0, err
+    meta = json.loads((run / pc.META_FILE).read_text())
+    assert meta["interrupted"] is False and meta["timesteps"] == total and meta["iterations"] == updates + 3
+    assert meta["resumes"][0]["from_iteration"] == updates and meta["args"]["total_timesteps"] == total
+    rows = (run / pc.PROGRESS_FILE).read_text().splitlines()[1:]
+    assert [int(r.split(",")[0]) for r in rows] == list(range(1, updates + 4))
+
+
+def test_run_directories_are_never_mixed_and_bad_starts_touch_nothing(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    rc, err = _quiet_main([*TINY_ARGV, "--total-timesteps", "128", "--out", str(run)])
+    assert rc == 0, err
+    first = {p.name: p.read_bytes() for p in run.iterdir()}
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    for argv, message in (
+        ([*TINY_ARGV, "--out", str(a_file)], "a file, not a directory"),
+        ([*TINY_ARGV, "--out", str(run)], "already holds a run"),
+        ([*TINY_ARGV, "--env-id", "SoftSoil/Nope-v0", "--overwrite", "--out", str(run)], "SoftSoil/Nope-v0"),
+        ([*TINY_ARGV, "--env-kwargs", "tyre=1", "--out", str(tmp_path / "new")], "tyre"),
+        (["--resume", "--out", str(run)], "has done 1 of its 1 updates"),
+        (["--resume", "--seed", "3", "--out", str(run)], "--seed given"),
+        (["--resume", "--out", str(tmp_path / "nothing")], "has no meta.json"),
+    ):
+        rc, err = _quiet_main(argv)
+        _one_line(rc, err)
+        assert message in err, (argv, err)
+        assert {p.name: p.read_bytes() for p in run.iterdir()} == first
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "run"]
+    rc, err = _quiet_main([*TINY_ARGV, "--total-timesteps", "256", "--seed", "2", "--overwrite", "--out", str(run)])
+    assert rc == 0, err
+    aside = [p for p in tmp_path.iterdir() if p.name.startswith("run.old-")]
+    assert len(aside) == 1 and {p.name: p.read_bytes() for p in aside[0].iterdir()} == first
+    assert json.loads((run / pc.META_FILE).read_text())["args"]["seed"] == 2
