@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import json
 import math
 import os
@@ -254,26 +255,29 @@ def _set_env_generators(envs: Any, states: Sequence[Mapping[str, Any]]) -> None:
         e.np_random = gen
 
 
-def _save(out: Path, agent: Agent, optimizer: torch.optim.Optimizer, snap: Mapping[str, Any], args: Args,
-          rows: Sequence[Mapping[str, Any]], meta: Mapping[str, Any], n_obs: int, n_act: int) -> None:
-    """``agent.pt``, ``resume_state.pt``, ``progress.csv`` and (last) ``meta.json``, each written atomically."""
-    policy = {"state_dict": agent.state_dict(), "obs_mean": torch.as_tensor(snap["obs_rms"]["mean"]),
+def _save(out: Path, snap: Mapping[str, Any], args: Args, meta: Mapping[str, Any], n_obs: int, n_act: int) -> None:
+    """``agent.pt``, ``resume_state.pt``, ``progress.csv`` and (last) ``meta.json`` of ``snap``, each atomically."""
+    policy = {"state_dict": snap["agent"], "obs_mean": torch.as_tensor(snap["obs_rms"]["mean"]),
               "obs_var": torch.as_tensor(snap["obs_rms"]["var"]), "n_obs": n_obs, "n_act": n_act,
               "hidden": args.hidden, "bounded_mean": args.bounded_mean}
     with atomic_open(out / AGENT_FILE, "wb") as fh:
         torch.save(policy, fh)
+    resume_state = {k: v for k, v in snap.items() if k != "agent"}  # the weights are agent.pt's
     with atomic_open(out / RESUME_FILE, "wb") as fh:
-        torch.save({**snap, "optimizer": optimizer.state_dict(), "rows": list(rows)}, fh)
+        torch.save(resume_state, fh)
+    rows = snap["rows"]
     if rows:
         atomic_write_csv(out / PROGRESS_FILE, rows, list(rows[0]))
     atomic_write_json(out / META_FILE, meta)
 
 
-def _snapshot(envs: Any, iteration: int, steps: int, wall: float) -> dict[str, Any]:
-    """The state after a completed update, that ``--resume`` continues from."""
+def _snapshot(envs: Any, agent: Agent, optimizer: torch.optim.Optimizer, iteration: int, steps: int, wall: float,
+              rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Copies of the state after a completed update: what is saved, and what ``--resume`` continues from."""
     return {"iteration": iteration, "timesteps": steps, "wall_s": wall, "torch_rng": torch.get_rng_state(),
             "obs_rms": _rms_state(_obs_rms(envs)), "return_rms": _rms_state(_return_rms(envs)),
-            "envs": _env_generators(envs)}
+            "envs": _env_generators(envs), "agent": copy.deepcopy(agent.state_dict()),
+            "optimizer": copy.deepcopy(optimizer.state_dict()), "rows": list(rows)}
 
 
 def run_meta(out: Path) -> dict[str, Any]:
@@ -383,116 +387,123 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
         start_it, steps, prev_wall = int(state["iteration"]) + 1, int(state["timesteps"]), float(state["wall_s"])
         rows = list(state["rows"])
 
-    with stop.deferred():
-        if move:
-            aside = move_aside(out)
-            print(f"{PROG}: note: --overwrite: the previous contents of {out} moved to {aside}", file=log)
-        out.mkdir(parents=True, exist_ok=True)
-
     S, N = args.num_steps, args.num_envs
     obs_buf = torch.zeros((S, N, n_obs))
     act_buf = torch.zeros((S, N, n_act))
     logp_buf, rew_buf, val_buf = (torch.zeros((S, N)) for _ in range(3))
     term_buf, done_buf, valid_buf = (torch.zeros((S, N)) for _ in range(3))
 
-    if state is None:
-        next_obs_np, _ = envs.reset(seed=args.seed)
-    else:  # continue each sub-env's episode generator and the statistics where the last update left them
-        torch.set_rng_state(state["torch_rng"])
-        _set_rms(_obs_rms(envs), state["obs_rms"])
-        _set_rms(_return_rms(envs), state["return_rms"])
-        if state.get("envs") is not None:
-            _set_env_generators(envs, state["envs"])
-        next_obs_np, _ = envs.reset()
+    with stop.deferred():  # a signal from here on is saved (at the first step of the loop)
+        if move:
+            aside = move_aside(out)
+            print(f"{PROG}: note: --overwrite: the previous contents of {out} moved to {aside}", file=log)
+        out.mkdir(parents=True, exist_ok=True)
+        if state is None:
+            next_obs_np, _ = envs.reset(seed=args.seed)
+        else:  # continue each sub-env's episode generator and the statistics where the last update left them
+            torch.set_rng_state(state["torch_rng"])
+            _set_rms(_obs_rms(envs), state["obs_rms"])
+            _set_rms(_return_rms(envs), state["return_rms"])
+            if state.get("envs") is not None:
+                _set_env_generators(envs, state["envs"])
+            next_obs_np, _ = envs.reset()
     next_obs = torch.as_tensor(next_obs_np, dtype=torch.float32)
     resetting = torch.zeros(N)  # 1 where this step only resets the sub-env (NEXT_STEP autoreset)
     t0, start_steps = time.perf_counter(), steps
-    snap = state if state is not None else _snapshot(envs, 0, 0, 0.0)
+    snap = _snapshot(envs, agent, optimizer, start_it - 1, steps, prev_wall, rows)
+    if state is not None:  # as saved: before the reset above
+        snap.update({k: state[k] for k in ("torch_rng", "obs_rms", "return_rms", "envs")})
     print(f"{PROG}: training from step {steps} (pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)",
           file=log, flush=True)
-    with stop.polled():
-        for it in range(start_it, args.num_iterations + 1):
-            if args.anneal_lr:
-                optimizer.param_groups[0]["lr"] = args.learning_rate * (1.0 - (it - 1.0) / args.num_iterations)
-            returns, distances = [], []
-            for t in range(S):
-                if stop.requested:
+    forced = False
+    try:  # snap is updated in place after each completed update
+        with stop.polled():
+            for it in range(start_it, args.num_iterations + 1):
+                if args.anneal_lr:
+                    optimizer.param_groups[0]["lr"] = args.learning_rate * (1.0 - (it - 1.0) / args.num_iterations)
+                returns, distances = [], []
+                for t in range(S):
+                    if stop.requested:
+                        break
+                    obs_buf[t], valid_buf[t] = next_obs, 1.0 - resetting
+                    with torch.no_grad():
+                        d = agent.dist(next_obs)
+                        action = d.sample()
+                        logp_buf[t], val_buf[t] = d.log_prob(action).sum(-1), agent.value(next_obs)
+                    act_buf[t] = action
+                    o, r, term, trunc, info = envs.step(torch.clamp(action, low, high).numpy())
+                    next_obs = torch.as_tensor(o, dtype=torch.float32)
+                    rew_buf[t] = torch.as_tensor(r, dtype=torch.float32)
+                    term_buf[t] = torch.as_tensor(term, dtype=torch.float32)
+                    done = np.logical_or(term, trunc)
+                    done_buf[t] = torch.as_tensor(done, dtype=torch.float32)
+                    resetting = done_buf[t].clone()
+                    if "episode" in info:
+                        for i in np.flatnonzero(info["_episode"]):
+                            returns.append(float(info["episode"]["r"][i]))
+                            distances.append(float(info["position_m"][i]))
+                if stop.requested:  # the rollout in progress is dropped
                     break
-                obs_buf[t], valid_buf[t] = next_obs, 1.0 - resetting
-                with torch.no_grad():
-                    d = agent.dist(next_obs)
-                    action = d.sample()
-                    logp_buf[t], val_buf[t] = d.log_prob(action).sum(-1), agent.value(next_obs)
-                act_buf[t] = action
-                o, r, term, trunc, info = envs.step(torch.clamp(action, low, high).numpy())
-                next_obs = torch.as_tensor(o, dtype=torch.float32)
-                rew_buf[t] = torch.as_tensor(r, dtype=torch.float32)
-                term_buf[t] = torch.as_tensor(term, dtype=torch.float32)
-                done = np.logical_or(term, trunc)
-                done_buf[t] = torch.as_tensor(done, dtype=torch.float32)
-                resetting = done_buf[t].clone()
-                if "episode" in info:
-                    for i in np.flatnonzero(info["_episode"]):
-                        returns.append(float(info["episode"]["r"][i]))
-                        distances.append(float(info["position_m"][i]))
-            if stop.requested:  # the rollout in progress is dropped
-                break
-            steps += S * N
+                steps += S * N
 
-            # The value after step t is the value at step t + 1 (at an episode's end, of its final
-            # observation: NEXT_STEP feeds it to the reset-only step), and after the last step, of next_obs.
-            with torch.no_grad():
-                nval = torch.cat((val_buf[1:], agent.value(next_obs)[None]))
-            adv = advantages(rew_buf, val_buf, nval, term_buf, done_buf, args.gamma, args.gae_lambda)
-            ret = adv + val_buf
-            keep = valid_buf.reshape(-1) > 0
-            b_obs, b_act = obs_buf.reshape(-1, n_obs)[keep], act_buf.reshape(-1, n_act)[keep]
-            b_logp, b_adv, b_ret = logp_buf.reshape(-1)[keep], adv.reshape(-1)[keep], ret.reshape(-1)[keep]
-            n = int(keep.sum())
-            mb = max(1, n // args.num_minibatches)
-            gen = torch.Generator().manual_seed(args.seed * 100_003 + it)
-            clip_fracs, pg_loss, v_loss = [], torch.zeros(()), torch.zeros(())
-            for _ in range(args.update_epochs):
-                order = torch.randperm(n, generator=gen)
-                for start in range(0, n - mb + 1, mb):
-                    idx = order[start:start + mb]
-                    d = agent.dist(b_obs[idx])
-                    ratio = (d.log_prob(b_act[idx]).sum(-1) - b_logp[idx]).exp()
-                    a = b_adv[idx]
-                    a = (a - a.mean()) / (a.std() + 1e-8)
-                    pg_loss = torch.max(-a * ratio, -a * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
-                    v_loss = 0.5 * ((agent.value(b_obs[idx]) - b_ret[idx]) ** 2).mean()
-                    entropy = d.entropy().sum(-1).mean()
-                    loss = pg_loss - args.ent_coef * entropy + args.vf_coef * v_loss
-                    optimizer.zero_grad()
-                    loss.backward()
-                    nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
-                    optimizer.step()
-                    clip_fracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
-            elapsed = time.perf_counter() - t0
-            rows.append({"iteration": it, "timesteps": steps, "episodes": len(returns),
-                         "mean_return": float(np.mean(returns)) if returns else "",
-                         "mean_distance_m": float(np.mean(distances)) if distances else "",
-                         "policy_loss": float(pg_loss.detach()), "value_loss": float(v_loss.detach()),
-                         "clip_fraction": float(np.mean(clip_fracs)) if clip_fracs else 0.0,
-                         "steps_per_s": (steps - start_steps) / elapsed})
-            snap = _snapshot(envs, it, steps, prev_wall + elapsed)
-            if returns:
-                print(f"{PROG}: {steps:>9,} steps  return {rows[-1]['mean_return']:8.1f}  "
-                      f"distance {rows[-1]['mean_distance_m']:6.1f} m  ({rows[-1]['steps_per_s']:,.0f} steps/s)",
-                      file=log)
+                # The value after step t is the value at step t + 1 (at an episode's end, of its final
+                # observation: NEXT_STEP feeds it to the reset-only step), and after the last step, of next_obs.
+                with torch.no_grad():
+                    nval = torch.cat((val_buf[1:], agent.value(next_obs)[None]))
+                adv = advantages(rew_buf, val_buf, nval, term_buf, done_buf, args.gamma, args.gae_lambda)
+                ret = adv + val_buf
+                keep = valid_buf.reshape(-1) > 0
+                b_obs, b_act = obs_buf.reshape(-1, n_obs)[keep], act_buf.reshape(-1, n_act)[keep]
+                b_logp, b_adv, b_ret = logp_buf.reshape(-1)[keep], adv.reshape(-1)[keep], ret.reshape(-1)[keep]
+                n = int(keep.sum())
+                mb = max(1, n // args.num_minibatches)
+                gen = torch.Generator().manual_seed(args.seed * 100_003 + it)
+                clip_fracs, pg_loss, v_loss = [], torch.zeros(()), torch.zeros(())
+                for _ in range(args.update_epochs):
+                    order = torch.randperm(n, generator=gen)
+                    for start in range(0, n - mb + 1, mb):
+                        idx = order[start:start + mb]
+                        d = agent.dist(b_obs[idx])
+                        ratio = (d.log_prob(b_act[idx]).sum(-1) - b_logp[idx]).exp()
+                        a = b_adv[idx]
+                        a = (a - a.mean()) / (a.std() + 1e-8)
+                        pg_loss = torch.max(-a * ratio, -a * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
+                        v_loss = 0.5 * ((agent.value(b_obs[idx]) - b_ret[idx]) ** 2).mean()
+                        entropy = d.entropy().sum(-1).mean()
+                        loss = pg_loss - args.ent_coef * entropy + args.vf_coef * v_loss
+                        optimizer.zero_grad()
+                        loss.backward()
+                        nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
+                        optimizer.step()
+                        clip_fracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
+                elapsed = time.perf_counter() - t0
+                rows.append({"iteration": it, "timesteps": steps, "episodes": len(returns),
+                             "mean_return": float(np.mean(returns)) if returns else "",
+                             "mean_distance_m": float(np.mean(distances)) if distances else "",
+                             "policy_loss": float(pg_loss.detach()), "value_loss": float(v_loss.detach()),
+                             "clip_fraction": float(np.mean(clip_fracs)) if clip_fracs else 0.0,
+                             "steps_per_s": (steps - start_steps) / elapsed})
+                snap.update(_snapshot(envs, agent, optimizer, it, steps, prev_wall + elapsed, rows))
+                if returns:
+                    print(f"{PROG}: {steps:>9,} steps  return {rows[-1]['mean_return']:8.1f}  "
+                          f"distance {rows[-1]['mean_distance_m']:6.1f} m  ({rows[-1]['steps_per_s']:,.0f} steps/s)",
+                          file=log)
+    except KeyboardInterrupt:  # a second signal: the snapshot of the last completed update is saved
+        forced = True
     with stop.deferred():
         wall = time.perf_counter() - t0
-        interrupted = stop.requested
+        interrupted = stop.requested or forced
         resumes = list(old_meta.get("resumes", []))
         if state is not None:
             resumes.append({"from_timesteps": start_steps, "from_iteration": start_it - 1,
                             "at": time.strftime("%Y-%m-%dT%H:%M:%S")})
         meta = {"algo": CLEANRL_ALGO, "args": asdict(args), "timesteps": int(snap["timesteps"]),
                 "iterations": int(snap["iteration"]), "wall_s": prev_wall + wall,
-                "steps_per_s": (steps - start_steps) / wall if wall > 0 else math.nan, "torch": torch.__version__,
-                "interrupted": interrupted, "stopped_by": stop.name, **({"resumes": resumes} if resumes else {})}
-        _save(out, agent, optimizer, snap, args, rows, meta, n_obs, n_act)
+                "steps_per_s": (int(snap["timesteps"]) - start_steps) / wall if wall > 0 else math.nan,
+                "torch": torch.__version__, "interrupted": interrupted,
+                "stopped_by": stop.name or ("KeyboardInterrupt" if forced else None),
+                **({"resumes": resumes} if resumes else {})}
+        _save(out, snap, args, meta, n_obs, n_act)
         closing.close()
     return meta
 

@@ -100,13 +100,14 @@ Starting, stopping, resuming:
   old contents renamed to ``DIR.old-<YYYYmmdd-HHMMSS>`` first, never mixed with the
   new run nor deleted).
 * SIGINT (Ctrl-C) and SIGTERM (sent by ``timeout``, Slurm, Kubernetes, ``docker stop``)
-  stop training at the next env step (a second signal stops it at once); the model,
-  statistics, resume state and ``meta.json`` (``"interrupted": true``) are saved, and
-  the exit code is 128 + the signal number: 130 for SIGINT, 143 for SIGTERM (130 for a
-  ``KeyboardInterrupt`` raised otherwise). A signal while cloning saves the partly
-  cloned policy (``"phase": "pretrain"``). SIGKILL cannot be caught: the checkpoints
-  are what survives it. With ``vec_env: subproc`` the env processes ignore both
-  signals and are stopped by the training process.
+  stop training at the next env step (a second signal at once, possibly in the middle
+  of an update); the model, statistics, resume state and ``meta.json``
+  (``"interrupted": true``) are saved, and the exit code is 128 + the signal number:
+  130 for SIGINT, 143 for SIGTERM (130 for a ``KeyboardInterrupt`` raised otherwise).
+  A signal while cloning saves the partly cloned policy (``"phase": "pretrain"``).
+  SIGKILL cannot be caught: the checkpoints are what survives it. With ``vec_env:
+  subproc`` the env processes ignore both signals and are stopped by the training
+  process.
 * ``--resume --out DIR`` continues the run in ``DIR`` with its own ``config.yaml``, env
   id and seed (``--config``, ``--env``, ``--seed`` may be given only if they are the
   run's), to its ``n_timesteps`` or to ``--timesteps N`` (a new total, above the steps
@@ -1040,6 +1041,8 @@ def resume_plan(out: Path, cfg: TrainConfig) -> ResumePlan:
     if meta.get("phase") == "pretrain":
         return ResumePlan(source=source, meta=meta, timesteps=0, restart=True)
     done = int(meta.get("timesteps", 0))
+    if done == 0:  # stopped before the first step: nothing learned, start over (the same as a fresh start)
+        return ResumePlan(source=source, meta=meta, timesteps=0, restart=True)
     if done >= cfg.n_timesteps:
         raise AgentError(f"--resume: the run in {str(out)!r} has done {done} of its {cfg.n_timesteps} steps "
                          f"({'interrupted' if meta.get('interrupted') else 'complete'}); give --timesteps N with N > "
@@ -1332,11 +1335,11 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
             cb.n_calls = model.num_timesteps // cfg.n_envs
 
         # 3. Train.
-        interrupted, phase = False, "train"
+        interrupted = False
+        phase = "pretrain" if cfg.pretrain is not None and fresh else "train"  # a stop before cloning: clone again
         start_steps = int(model.num_timesteps)
         try:
-            if cfg.pretrain is not None and fresh and not stop.requested:
-                phase = "pretrain"
+            if cfg.pretrain is not None and phase == "pretrain" and not stop.requested:
                 print(f"{PROG}: pretraining: cloning {cfg.pretrain.teacher!r} over {cfg.pretrain.steps} steps "
                       f"(pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log, flush=True)
                 meta["pretrain"] = behaviour_clone(model, venv, cfg.pretrain, cfg.env_id, cfg.env_kwargs, cfg.seed,
@@ -1346,7 +1349,7 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
                 print(f"{PROG}: pretrained: action MSE {meta['pretrain']['action_mse']:.4f}, value MSE "
                       f"{meta['pretrain']['value_mse']:.4f} -> {out / 'pretrained'}", file=log)
                 phase = "train"
-            if not stop.requested:
+            if phase == "train" and not stop.requested:
                 with stop.polled():
                     model.learn(total_timesteps=cfg.n_timesteps - model.num_timesteps,
                                 callback=CallbackList(callbacks), progress_bar=use_rich,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -196,3 +197,31 @@ def test_run_directories_are_never_mixed_and_bad_starts_touch_nothing(tmp_path: 
     aside = [p for p in tmp_path.iterdir() if p.name.startswith("run.old-")]
     assert len(aside) == 1 and {p.name: p.read_bytes() for p in aside[0].iterdir()} == first
     assert json.loads((run / pc.META_FILE).read_text())["args"]["seed"] == 2
+
+
+def test_a_second_signal_stops_at_once_and_saves_the_last_completed_update(tmp_path: Path) -> None:
+    """Two SIGTERMs right after the first update (from inside the progress line it prints): the second cuts the
+    run short at once; what is saved is that first update's state, whole, and --resume continues from it."""
+
+    class TwoSignals(io.StringIO):
+        def write(self, text: str) -> int:
+            if " steps  return " in text:
+                os.kill(os.getpid(), signal.SIGTERM)
+                os.kill(os.getpid(), signal.SIGTERM)
+            return super().write(text)
+
+    def unhandled(signum: int, frame: object) -> None:
+        raise RuntimeError("SIGTERM reached the test's handler: ppo_cleanrl did not handle it")
+
+    prior = signal.signal(signal.SIGTERM, unhandled)
+    try:
+        meta = pc.train(_tiny(5), tmp_path / "run", log=TwoSignals())
+    finally:
+        signal.signal(signal.SIGTERM, prior)
+    assert meta["interrupted"] is True and meta["stopped_by"] == "SIGTERM"
+    assert meta["iterations"] == 1 and meta["timesteps"] == 128
+    assert len((tmp_path / "run" / pc.PROGRESS_FILE).read_text().splitlines()) == 2
+    rc, err = _quiet_main(["--resume", "--out", str(tmp_path / "run")])
+    assert rc == 0, err
+    done = json.loads((tmp_path / "run" / pc.META_FILE).read_text())
+    assert done["iterations"] == 2 and done["timesteps"] == 256 and done["interrupted"] is False
