@@ -65,8 +65,10 @@ class CliParser(argparse.ArgumentParser):
 
 
 def cli_error(prog: str, msg: str) -> int:
-    """Print ``PROG: error: MSG`` on stderr; return the bad-input exit code, 2."""
-    print(f"{prog}: error: {msg}", file=sys.stderr)
+    """Print ``PROG: error: MSG`` on stderr, on one line (line breaks inside ``MSG``, as in some library
+    messages, become spaces); return the bad-input exit code, 2."""
+    one_line = " ".join(part.strip() for part in str(msg).splitlines() if part.strip())
+    print(f"{prog}: error: {one_line}", file=sys.stderr)
     return 2
 
 

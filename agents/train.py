@@ -1257,7 +1257,10 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
 
     with GracefulStop() as stop, contextlib.ExitStack() as closing:
         # 1. Build everything; nothing is written yet.
-        venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, vec_env=cfg.vec_env)
+        try:
+            venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, vec_env=cfg.vec_env)
+        except AgentError as err:
+            raise AgentError(f"{cfg.source or 'config'}: {SOFTSOIL_KEY}.env_kwargs: {err}") from None
         closing.callback(venv.close)
         if not fresh:
             assert plan is not None
