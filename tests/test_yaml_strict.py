@@ -129,6 +129,8 @@ def _train_config(tmp_path: Path, env: dict[str, Any] | None = None, **softsoil:
     ({"normalize_advantage": "yes"}, {}, "normalize_advantage = 'yes'"),
     ({"policy_kwargs": "[64, 64]"}, {}, "policy_kwargs = '[64, 64]'"),
     ({}, {"init_from": 5}, "init_from = 5"),
+    ({}, {"env_kwargs": {"time_limit": -1}}, "time_limit = -1"),
+    ({"policy": "CnnPolicy"}, {}, "NatureCNN"),  # SB3's message spans lines: printed on one
 ])
 def test_bad_train_config_values_are_one_line_naming_file_key_and_value(tmp_path: Path, env: dict[str, Any],
                                                                         softsoil: dict[str, Any], message: str) -> None:
