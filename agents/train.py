@@ -113,9 +113,10 @@ Starting, stopping, resuming:
   run's), to its ``n_timesteps`` or to ``--timesteps N`` (a new total, above the steps
   done; it also stretches the learning-rate schedule), in the same directory:
   checkpoints, evaluations, ``eval/best`` (replaced only by a better evaluation),
-  monitor files and ``progress.csv`` continue. It starts from the run's own files, or,
-  when there are none (killed by SIGKILL), from its latest checkpoint; a run stopped
-  while cloning starts over (the cloning is deterministic).
+  monitor files and ``progress.csv`` continue. It starts from the run's own files or,
+  when its latest checkpoint is further on (a session killed by SIGKILL, which saves
+  nothing), from that checkpoint; a run stopped while cloning starts over (the
+  cloning is deterministic).
 
   Restored: the network weights and optimiser states, SB3's step and update counters
   (so the schedules and the evaluation and checkpoint cadence carry on), the
@@ -1019,22 +1020,34 @@ def latest_checkpoint(out: Path) -> Path | None:
     return None if best is None else best[1]
 
 
+def resume_source(out: Path) -> tuple[Path, dict[str, Any]] | None:
+    """The policy directory of ``out`` that has done the most steps, and its meta: the run directory's own
+    files (written when it last stopped) or its latest checkpoint (ahead of them when a session was killed
+    without saving, e.g. by SIGKILL); ``None`` when there is neither."""
+    def steps(m: Mapping[str, Any] | None) -> int:
+        return -1 if m is None else 0 if m.get("phase") == "pretrain" else int(m.get("timesteps", 0))
+
+    top = run_meta(out)
+    ckpt = latest_checkpoint(out)
+    ckpt_meta = run_meta(ckpt) if ckpt is not None else None
+    if ckpt is not None and ckpt_meta is not None and steps(ckpt_meta) > steps(top):
+        return ckpt, ckpt_meta
+    return None if top is None else (out, top)
+
+
 def resume_plan(out: Path, cfg: TrainConfig) -> ResumePlan:
     """What ``--resume`` of the run in ``out`` to ``cfg.n_timesteps`` steps starts from.
 
-    The run directory's own model (written when it stopped) if there is one, else its
-    latest checkpoint (a run killed without saving, e.g. by SIGKILL), else a start
-    anew in the same directory.
+    The most advanced of the run directory's own model and its latest checkpoint
+    (:func:`resume_source`), else a start anew in the same directory.
 
     Raises:
         AgentError: the run is of another algorithm or env, is complete, or its files are missing.
     """
-    meta, source = run_meta(out), out
-    if meta is None:
-        ckpt = latest_checkpoint(out)
-        if ckpt is None:
-            return ResumePlan(source=out, meta={}, timesteps=0, restart=True)
-        source, meta = ckpt, run_meta(ckpt) or {}
+    found = resume_source(out)
+    if found is None:
+        return ResumePlan(source=out, meta={}, timesteps=0, restart=True)
+    source, meta = found
     for key, ours in (("algo", cfg.algo), ("env_id", cfg.env_id)):
         if key in meta and meta[key] != ours:
             raise AgentError(f"--resume: the run in {str(out)!r} has {key} {meta[key]!r}; its config gives {ours!r}")
@@ -1403,10 +1416,8 @@ def resume_config(out: str | Path, config: str | Path | None = None, env_id: str
     stored = out / CONFIG_FILE
     if not stored.is_file():
         raise AgentError(f"--resume: {str(out)!r} has no {CONFIG_FILE}: not a run directory of agents.train")
-    meta = run_meta(out)
-    if meta is None:
-        ckpt = latest_checkpoint(out)
-        meta = (run_meta(ckpt) if ckpt is not None else None) or {}
+    found = resume_source(out)
+    meta = found[1] if found is not None else {}
     if config is not None:
         given = config_path(config)
         if not given.is_file() or given.read_bytes() != stored.read_bytes():

@@ -199,17 +199,25 @@ def test_a_stop_while_cloning_is_saved_and_resume_starts_the_cloning_over(tmp_pa
 
 
 def test_resume_of_a_killed_run_continues_from_its_latest_checkpoint(tmp_path: Path) -> None:
-    """A run killed without saving (SIGKILL, a crash) left only checkpoints: --resume continues from the latest."""
+    """A session killed without saving (SIGKILL, a crash) left checkpoints further on than the run's own files
+    (none at all, or those of an earlier stop): --resume continues from the latest checkpoint."""
     run = tmp_path / "run"
     rc, _, err = _quiet(tr.main, ["--config", str(_config(tmp_path)), "--out", str(run), "--no-progress"])
     assert rc == 0, err
-    for f in ("model.zip", "vecnormalize.pkl", "meta.json", "resume_state.pkl"):
-        (run / f).unlink()  # as if killed between the 256-step checkpoint and the final save
+    files = ("model.zip", "vecnormalize.pkl", "meta.json", "resume_state.pkl")
+    for f in files:  # as if the run had stopped at 128 steps, then been resumed and killed after 256
+        (run / f).write_bytes((run / "checkpoints" / "model_128_steps" / f).read_bytes())
     rc, _, err = _quiet(tr.main, ["--resume", "--out", str(run), "--timesteps", "384", "--no-progress"])
     assert rc == 0, err
     meta = json.loads((run / "meta.json").read_text())
-    assert meta["resumes"][0]["from_timesteps"] == 256 and meta["timesteps"] == 384
-    assert meta["resumes"][0]["from"].endswith("model_256_steps")
+    assert meta["resumes"][-1]["from_timesteps"] == 256 and meta["timesteps"] == 384
+    assert meta["resumes"][-1]["from"].endswith("model_256_steps")
+    for f in files:  # and with none of the run's own files left
+        (run / f).unlink()
+    rc, _, err = _quiet(tr.main, ["--resume", "--out", str(run), "--timesteps", "512", "--no-progress"])
+    assert rc == 0, err
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["resumes"][-1]["from"].endswith("model_384_steps") and meta["timesteps"] == 512
 
 
 # --------------------------------------------------------------------------- run directories
