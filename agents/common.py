@@ -1,21 +1,46 @@
-"""What the agent tools share: making an env from an id and keyword arguments, and ``KEY=VALUE`` parsing.
+"""What the agent tools share: envs from an id and keyword arguments, ``KEY=VALUE`` parsing, strict YAML,
+atomic writes, run directories and stop signals.
 
-The one place where an env id plus keyword arguments becomes an env, so that the
-baselines, :mod:`agents.train` and :mod:`agents.evaluate` all see the same env.
+* The one place where an env id plus keyword arguments becomes an env, so that the
+  baselines, :mod:`agents.train` and :mod:`agents.evaluate` all see the same env.
+* Atomic writes (:func:`atomic_open` and the helpers on it): every result the agent
+  tools write (models, normalisation statistics, ``meta.json``, configs, CSV and
+  Markdown summaries, figures) goes to a temporary file in the same directory, which
+  then replaces the target in one ``os.replace``: a reader, or a run killed while
+  writing, sees the old file or the new one, never half of one. Directories that
+  appear whole (checkpoints) are built under a temporary name and renamed
+  (:func:`atomic_dir`).
+* Run directories (:func:`check_run_dir`, :func:`move_aside`): a directory that holds
+  anything is not written into unless the run is resumed, or, with ``--overwrite``,
+  moved aside to ``DIR.old-<timestamp>`` first.
+* Stop signals (:class:`GracefulStop`): SIGINT (Ctrl-C) and SIGTERM (``timeout``,
+  Slurm, Kubernetes, ``docker stop``) ask a training loop to stop and save; the exit
+  code is then ``128 + signal number`` (130, 143).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
 import math
+import os
+import shutil
+import signal
 import sys
-from collections.abc import Mapping, Sequence
-from typing import Any, NoReturn
+import tempfile
+import threading
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from types import FrameType
+from typing import IO, Any, NoReturn
 
 import gymnasium as gym
 import yaml
 
 import softsoil_env  # noqa: F401  (registers the ids)
+from softsoil_env.config import DuplicateKeyError, UniqueKeyLoader
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v0"
 MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.pkl", "meta.json"
@@ -40,8 +65,10 @@ class CliParser(argparse.ArgumentParser):
 
 
 def cli_error(prog: str, msg: str) -> int:
-    """Print ``PROG: error: MSG`` on stderr; return the bad-input exit code, 2."""
-    print(f"{prog}: error: {msg}", file=sys.stderr)
+    """Print ``PROG: error: MSG`` on stderr, on one line (line breaks inside ``MSG``, as in some library
+    messages, become spaces); return the bad-input exit code, 2."""
+    one_line = " ".join(part.strip() for part in str(msg).splitlines() if part.strip())
+    print(f"{prog}: error: {one_line}", file=sys.stderr)
     return 2
 
 
@@ -81,13 +108,42 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any] | None = None) -> gym.En
         raise AgentError(f"env {env_id!r} with env_kwargs {dict(env_kwargs or {})!r}: {err}") from None
 
 
+def yaml_value(text: str) -> Any:
+    """``text`` read as YAML with :class:`~softsoil_env.config.UniqueKeyLoader` (a repeated key is an error).
+
+    Raises:
+        yaml.YAMLError: not YAML (:class:`~softsoil_env.config.DuplicateKeyError` for a repeated key).
+    """
+    return yaml.load(text, Loader=UniqueKeyLoader)
+
+
+def read_yaml_file(path: str | Path, what: str) -> Any:
+    """The YAML document in ``path``, read strictly (a repeated key is an error).
+
+    Args:
+        path: The file.
+        what: How the file was given, for messages (e.g. ``--config 'x.yaml'``).
+
+    Raises:
+        AgentError: the file cannot be read, is not valid YAML or repeats a key: the file and the line named.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return yaml.load(fh, Loader=UniqueKeyLoader)
+    except yaml.YAMLError as err:
+        raise AgentError(f"{what}: {path}: {UniqueKeyLoader.describe(err)}") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise AgentError(f"{what}: cannot read {path} ({err})") from None
+
+
 def parse_key_values(items: Sequence[str], what: str) -> dict[str, Any]:
     """``["course_length=800", "gvw_klb=[24, 32]"]`` -> ``{"course_length": 800, "gvw_klb": [24, 32]}``.
 
     Each value is read as YAML (numbers, booleans, lists, strings).
 
     Raises:
-        AgentError: an item without ``=`` or with an empty key, or a key given twice.
+        AgentError: an item without ``=`` or with an empty key, or a key given twice (also
+            inside a value: ``x={a: 1, a: 2}``).
     """
     out: dict[str, Any] = {}
     for item in items:
@@ -98,7 +154,9 @@ def parse_key_values(items: Sequence[str], what: str) -> dict[str, Any]:
         if key in out:
             raise AgentError(f"{what} {key!r} given twice")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
+            value = yaml_value(raw) if raw.strip() else ""
+        except DuplicateKeyError as err:
+            raise AgentError(f"{what} {item!r}: {UniqueKeyLoader.describe(err)}") from None
         except yaml.YAMLError:
             value = raw
         if isinstance(value, str):  # YAML 1.1 reads "1e6" as a string
@@ -108,3 +166,261 @@ def parse_key_values(items: Sequence[str], what: str) -> dict[str, Any]:
                 pass
         out[key] = value
     return out
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+
+def _read_umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
+"""The process's umask, read once at import: temporary files get the mode a plain ``open`` would give."""
+
+
+def _fsync_dir(folder: Path) -> None:
+    with contextlib.suppress(OSError):  # not every file system lets a directory be opened
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | Path, mode: str = "w", *, encoding: str = "utf-8",
+                newline: str | None = None) -> Iterator[IO[Any]]:
+    """Write ``path`` all at once: yields a temporary file in the same directory, which replaces ``path``
+    (``os.replace``, after ``fsync``) when the block ends without an exception, and is removed otherwise.
+
+    Args:
+        path: The file to write (its directory must exist).
+        mode: ``"w"`` (text) or ``"wb"`` (bytes).
+        encoding: Text encoding (text mode).
+        newline: As for :func:`open` (text mode; ``""`` for the csv module).
+
+    Raises:
+        ValueError: another mode.
+        OSError: the directory cannot be written.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_open mode {mode!r}: expected 'w' or 'wb'")
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o666 & ~_UMASK)
+        if mode == "wb":
+            fh: IO[Any] = os.fdopen(fd, "wb")
+        else:
+            fh = os.fdopen(fd, "w", encoding=encoding, newline=newline)
+        with fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    _fsync_dir(target.parent)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """``path`` holds ``text`` (UTF-8), written atomically (:func:`atomic_open`)."""
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """``path`` holds ``data``, written atomically (:func:`atomic_open`)."""
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> None:
+    """``obj`` as indented, key-sorted JSON in ``path`` (``default=str``), written atomically."""
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=str) + "\n")
+
+
+def atomic_write_csv(path: str | Path, rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> None:
+    """Rows as CSV with the given columns (a float NaN written empty), written atomically."""
+    import csv
+
+    with atomic_open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(columns))
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if isinstance(r.get(k), float) and math.isnan(r[k]) else r.get(k, ""))
+                        for k in columns})
+
+
+def save_figure(fig: Any, path: str | Path, dpi: int = 110) -> None:
+    """A matplotlib figure as a PNG in ``path``, written atomically."""
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=dpi)
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path) -> Iterator[Path]:
+    """Build a directory under a temporary name beside ``path``; it becomes ``path`` when the block ends.
+
+    An existing ``path`` is replaced (renamed away, then removed, after the new one is
+    in place). On an exception the temporary directory is removed and ``path`` is left
+    as it was.
+    """
+    target = Path(path)
+    tmp = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
+    try:
+        os.chmod(tmp, 0o777 & ~_UMASK)
+        yield tmp
+        old = None
+        if target.exists():
+            old = target.with_name(f".{target.name}.{os.getpid()}.{time.time_ns()}.old")
+            os.replace(target, old)
+        os.replace(tmp, target)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    _fsync_dir(target.parent)
+
+
+# --------------------------------------------------------------------------- run directories
+
+
+def check_run_dir(out: Path, flag: str = "--out", *, resume: bool = False, overwrite: bool = False,
+                  marker: str = META_FILE) -> bool:
+    """Check that ``out`` may receive a run; touches nothing.
+
+    Args:
+        out: The run directory.
+        flag: The option it came from, for messages.
+        resume: The run in ``out`` is to be continued: it must exist.
+        overwrite: A non-empty ``out`` is to be moved aside (:func:`move_aside`) before writing.
+        marker: A file every run directory has once it was started and stopped (for ``resume``).
+
+    Returns:
+        Whether ``out`` exists and holds something (moved aside with ``overwrite``).
+
+    Raises:
+        AgentError: ``out`` is a file; holds something and neither ``resume`` nor ``overwrite``;
+            ``resume`` without a run in it; ``resume`` with ``overwrite``.
+    """
+    if resume and overwrite:
+        raise AgentError("--resume and --overwrite: choose one (continue the run, or move it aside and start anew)")
+    if out.exists() and not out.is_dir():
+        raise AgentError(f"{flag} {str(out)!r}: a file, not a directory")
+    held = out.is_dir() and any(out.iterdir())
+    if resume:
+        if not held:
+            raise AgentError(f"{flag} {str(out)!r}: --resume: no run there to continue")
+        return True
+    if held and not overwrite:
+        raise AgentError(f"{flag} {str(out)!r}: already holds a run (or other files): give --resume to continue it, "
+                         f"--overwrite to move it aside to {out.name}.old-<time> and start anew, or another {flag}")
+    return held
+
+
+def move_aside(out: Path) -> Path:
+    """Rename ``out`` to ``out.old-<YYYYmmdd-HHMMSS>`` (``-2``, ``-3``, ... if taken); returns the new path.
+
+    Raises:
+        AgentError: the rename failed.
+    """
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = out.with_name(f"{out.name}.old-{stamp}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = out.with_name(f"{out.name}.old-{stamp}-{n}")
+    try:
+        os.replace(out, aside)
+    except OSError as err:
+        raise AgentError(f"--overwrite: cannot move {str(out)!r} aside to {str(aside)!r} ({err})") from None
+    return aside
+
+
+# --------------------------------------------------------------------------- stop signals
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopRequested(KeyboardInterrupt):
+    """Raised by :class:`GracefulStop` where a stop signal cannot wait for the next poll."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def stop_exit_code(signum: int | None) -> int:
+    """The exit code after a stop by ``signum``: ``128 + signum`` (SIGINT 130, SIGTERM 143); 130 for ``None``."""
+    return 128 + int(signum if signum is not None else signal.SIGINT)
+
+
+class GracefulStop:
+    """SIGINT and SIGTERM as a request to stop and save, while the ``with`` block runs.
+
+    Outside :meth:`polled` and :meth:`deferred` blocks a signal raises
+    :class:`StopRequested` (a ``KeyboardInterrupt``) at once, as Ctrl-C normally does.
+    Inside :meth:`polled` the first signal only sets :attr:`signum`, for the training
+    loop to see at its next step (so that it stops between two steps, not inside
+    one); a second one raises. Inside :meth:`deferred` (saving) signals are only
+    recorded. The previous handlers come back at the end. Outside the main thread
+    (where Python cannot install handlers) it does nothing.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        """The first stop signal received (``None``: none)."""
+        self._mode = "raise"
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> GracefulStop:
+        if threading.current_thread() is threading.main_thread():
+            for s in STOP_SIGNALS:
+                self._previous[s] = signal.signal(s, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous.clear()
+
+    @property
+    def requested(self) -> bool:
+        """Whether a stop signal came."""
+        return self.signum is not None
+
+    @property
+    def name(self) -> str | None:
+        """The signal's name (``SIGTERM``), or ``None``."""
+        return None if self.signum is None else signal.Signals(self.signum).name
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        first = self.signum is None
+        if first:
+            self.signum = signum
+        if self._mode == "deferred" or (self._mode == "polled" and first):
+            return
+        raise StopRequested(signum)
+
+    @contextlib.contextmanager
+    def _in(self, mode: str) -> Iterator[None]:
+        before, self._mode = self._mode, mode
+        try:
+            yield
+        finally:
+            self._mode = before
+
+    def polled(self) -> contextlib.AbstractContextManager[None]:
+        """A block whose loop checks :attr:`requested` at each step: the first signal does not raise."""
+        return self._in("polled")
+
+    def deferred(self) -> contextlib.AbstractContextManager[None]:
+        """A block that must not be cut short (saving): signals are recorded, nothing raised."""
+        return self._in("deferred")
