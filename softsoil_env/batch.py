@@ -26,18 +26,19 @@ import numpy.typing as npt
 from . import soil_tire as st
 from .params import G
 from .simulation import (
+    POWER_FLOOR,
     SC_BELLY_LOAD,
     SC_ENERGY,
     SC_OFF_COURSE,
     W_DRIVE,
+    W_FX,
     W_SLIP,
     W_SLIP_UNLOADED,
+    W_SPEED,
     W_SPIN,
     WS_RADIUS,
     SimStorage,
     Simulation,
-    tractive_efficiency,
-    vehicle_tractive_efficiency,
 )
 from .task import OBS_SIZE, SLIP_PENALTIES, observation_bounds, stuck_window
 from .vehicle import N_WHEELS
@@ -56,6 +57,11 @@ T_PROGRESS, T_SLIP, T_ENERGY = range(3)
 F_REACHED, F_STUCK, F_PITCHED, F_OFF_COURSE = range(4)
 #: Episode-end flags, by their ``info`` key, in column order.
 FLAG_KEYS = ("reached_goal", "immobilised", "pitched_over", "left_course")
+#: Per-wheel readings of ``info``, by key, in the row order of :attr:`EpisodeBatch.wheel_readings`.
+WHEEL_READINGS = ("slip", "slip_unloaded", "sinkage_m", "depth_m", "tire_deflection_m", "load_N", "drawbar_pull_N",
+                  "motion_resistance_N", "torque_Nm", "tractive_efficiency")
+#: Per-vehicle readings of ``info``, by key, in the column order of :attr:`EpisodeBatch.vehicle_readings`.
+VEHICLE_READINGS = ("tractive_efficiency_vehicle", "mean_slip", "mean_sinkage_m", "drive_energy_J", "belly_load_N")
 # Entries of the task parameter vector.
 (P_PROGRESS_W, P_SLIP_THR, P_SLIP_W, P_ENERGY_W, P_STUCK_MIN_T, P_STUCK_DIST, P_STUCK_DEPTH,
  P_PITCH_LIMIT, P_SLIP_MODE) = range(9)
@@ -98,6 +104,9 @@ class EpisodeBatch:
         self.course_end = np.zeros(n)
         self.radius = np.ones(n)
         self.obs = np.zeros((n, OBS_SIZE), dtype=np.float32)
+        #: The physical readings of ``info`` after each slot's last step (:func:`readings_slots`).
+        self.wheel_readings = np.zeros((n, len(WHEEL_READINGS), N_WHEELS))
+        self.vehicle_readings = np.zeros((n, len(VEHICLE_READINGS)))
         self.terms = np.zeros((n, 3))
         self.flags = np.zeros((n, len(FLAG_KEYS)), dtype=np.bool_)
         self.low, self.high = observation_bounds()
@@ -122,8 +131,9 @@ class EpisodeBatch:
         self.terms[slot] = 0.0
         self.flags[slot] = False
         s = self.storage
-        observe_slots(np.array([slot], dtype=np.int64), s.state, s.extra, s.out, s.wheel_state, self.static_load,
-                      self.low, self.high, self.obs)
+        one = np.array([slot], dtype=np.int64)
+        observe_slots(one, s.state, s.extra, s.out, s.wheel_state, self.static_load, self.low, self.high, self.obs)
+        readings_slots(one, s.extra, s.out, s.scalars, self.wheel_readings, self.vehicle_readings)
 
     def torques(self, actions: npt.ArrayLike, n: int) -> FloatArray:
         """Drive torques [N m], shape (n, 8), from ``n`` actions in [-1, 1] (clipped).
@@ -166,6 +176,7 @@ class EpisodeBatch:
                   s.count, self.params.physics_dt, self.static_load, self.weight, self.course_end, self.radius,
                   self.history, self.history_len, self.x_prev, self.e_prev, self.task, self.low, self.high, self.obs,
                   self.terms, self.flags)
+        readings_slots(slots, s.extra, s.out, s.scalars, self.wheel_readings, self.vehicle_readings)
 
     def close(self) -> None:
         """Stop the worker threads (if any)."""
@@ -285,38 +296,63 @@ def task_step(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatA
         flags[e, F_OFF_COURSE] = scalars[e, SC_OFF_COURSE] > 0.0
 
 
-def physical_info(storage: SimStorage, rows: npt.NDArray[np.int64] | slice) -> dict[str, npt.NDArray[np.float64]]:
-    """The physical readings of ``info`` for the storage rows ``rows`` (copies; per-wheel arrays
-    have a last axis of 8, per-vehicle ones none), shared by the single and the batched env.
+@nb.njit(cache=True)
+def readings_slots(slots: IntArray, extra: FloatArray, out: FloatArray, scalars: FloatArray, wheel: FloatArray,
+                   vehicle: FloatArray) -> None:
+    """The physical readings of ``info`` (:data:`WHEEL_READINGS`, :data:`VEHICLE_READINGS`) of ``slots``.
 
-    Keys and units: ``slip`` (against the effective radius) and ``slip_unloaded``
-    (against the unloaded radius) [-], ``sinkage_m`` (below the surface met),
-    ``depth_m`` (lowest tire point below the original surface), ``tire_deflection_m``,
-    ``load_N``, ``drawbar_pull_N`` (thrust less compaction and bulldozing),
-    ``motion_resistance_N`` (compaction plus bulldozing), ``torque_Nm`` (drive, after
-    the engine's limits), ``tractive_efficiency`` (``DP V / (T w)``, 0 unpowered) per
-    wheel; ``tractive_efficiency_vehicle`` (``sum DP V / sum T w``), ``mean_slip``,
-    ``mean_sinkage_m`` (mean of ``depth_m``), ``drive_energy_J`` (drive work since the
-    episode began) and ``belly_load_N`` (soil force on the hull's belly) per vehicle.
+    Per wheel: slip against the effective radius and against the unloaded radius [-],
+    sinkage below the surface met [m], depth of the lowest tire point below the
+    original surface [m], tire deflection [m], load [N], drawbar pull (thrust less
+    compaction and bulldozing) [N], motion resistance (compaction plus bulldozing) [N],
+    drive torque after the engine's limits [N m], tractive efficiency ``DP V / (T w)``
+    [-] (0 where the drive power is below ``POWER_FLOOR`` or no drawbar power is
+    delivered). Per vehicle: ``sum DP V / sum T w`` [-], mean slip [-], mean depth [m],
+    drive energy since the episode began [J], soil load on the belly [N].
     """
-    extra = storage.extra[rows]
-    out = storage.out[rows]
-    depth = out[..., st.O_DEPTH].copy()
-    slip = extra[..., W_SLIP].copy()
-    return {
-        "slip": slip,
-        "slip_unloaded": extra[..., W_SLIP_UNLOADED].copy(),
-        "sinkage_m": out[..., st.O_SINKAGE].copy(),
-        "depth_m": depth,
-        "tire_deflection_m": out[..., st.O_DEFLECTION].copy(),
-        "load_N": out[..., st.O_LOAD].copy(),
-        "drawbar_pull_N": out[..., st.O_DRAWBAR].copy(),
-        "motion_resistance_N": out[..., st.O_RESISTANCE] + out[..., st.O_BULLDOZING],
-        "torque_Nm": extra[..., W_DRIVE].copy(),
-        "tractive_efficiency": tractive_efficiency(extra),
-        "tractive_efficiency_vehicle": np.asarray(vehicle_tractive_efficiency(extra), dtype=np.float64),
-        "mean_slip": slip.sum(axis=-1) / N_WHEELS,
-        "mean_sinkage_m": depth.sum(axis=-1) / N_WHEELS,
-        "drive_energy_J": storage.scalars[rows, SC_ENERGY].copy(),
-        "belly_load_N": storage.scalars[rows, SC_BELLY_LOAD].copy(),
-    }
+    for j in range(slots.shape[0]):
+        e = slots[j]
+        wr = wheel[e]
+        slip_sum = 0.0
+        depth_sum = 0.0
+        power_sum = 0.0
+        useful_sum = 0.0
+        for w in range(N_WHEELS):
+            x = extra[e, w]
+            o = out[e, w]
+            wr[0, w] = x[W_SLIP]
+            wr[1, w] = x[W_SLIP_UNLOADED]
+            wr[2, w] = o[st.O_SINKAGE]
+            wr[3, w] = o[st.O_DEPTH]
+            wr[4, w] = o[st.O_DEFLECTION]
+            wr[5, w] = o[st.O_LOAD]
+            wr[6, w] = o[st.O_DRAWBAR]
+            wr[7, w] = o[st.O_RESISTANCE] + o[st.O_BULLDOZING]
+            wr[8, w] = x[W_DRIVE]
+            power = x[W_DRIVE] * x[W_SPIN]
+            useful = x[W_FX] * x[W_SPEED]
+            wr[9, w] = max(useful, 0.0) / power if power > POWER_FLOOR else 0.0
+            slip_sum += x[W_SLIP]
+            depth_sum += o[st.O_DEPTH]
+            power_sum += power
+            useful_sum += useful
+        v = vehicle[e]
+        v[0] = max(useful_sum, 0.0) / power_sum if power_sum > POWER_FLOOR else 0.0
+        v[1] = slip_sum / N_WHEELS
+        v[2] = depth_sum / N_WHEELS
+        v[3] = scalars[e, SC_ENERGY]
+        v[4] = scalars[e, SC_BELLY_LOAD]
+
+
+def physical_info(batch: EpisodeBatch, rows: npt.NDArray[np.int64] | slice) -> dict[str, npt.NDArray[np.float64]]:
+    """The physical readings of ``info`` for the batch rows ``rows`` (:func:`readings_slots`), shared
+    by the single and the batched env: per-wheel arrays have a last axis of 8, per-vehicle ones none.
+
+    One copy of each block, handed out as views, so that the caller's info never changes
+    with later steps.
+    """
+    wheel = batch.wheel_readings[rows].copy()
+    vehicle = batch.vehicle_readings[rows].copy()
+    info = {key: wheel[..., k, :] for k, key in enumerate(WHEEL_READINGS)}
+    info.update({key: vehicle[..., k] for k, key in enumerate(VEHICLE_READINGS)})
+    return info

@@ -117,9 +117,9 @@ def _worker(spec: dict[str, Any]) -> dict[str, Any]:
     elif kind == "peer":
         rate = single_rate(PEER, spec["seconds"])
     elif kind == "single":
-        rate = single_rate(spec["env"], spec["seconds"])
+        rate = single_rate(spec["env"], spec["seconds"], **spec.get("env_kwargs", {}))
     elif kind == "batched":
-        rate = batched_rate(spec["env"], spec["num_envs"], spec["seconds"])
+        rate = batched_rate(spec["env"], spec["num_envs"], spec["seconds"], **spec.get("env_kwargs", {}))
     elif kind == "scaling":
         return {"start_speed": SCALING_START_SPEED,
                 "cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"], initial_speed=SCALING_START_SPEED)
@@ -127,6 +127,19 @@ def _worker(spec: dict[str, Any]) -> dict[str, Any]:
     else:
         raise ValueError(f"unknown worker kind {kind!r}")
     return {"rate": rate, "rss_mb": _peak_rss_mb(), "rss_import_mb": rss0}
+
+
+def _key_values(items: list[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` arguments as a mapping, each value read as YAML (``model=paper``, ``grade_deg=8``)."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"benchmark: error: --env-kwargs {item!r}: expected KEY=VALUE")
+        out[key] = yaml.safe_load(value)
+    return out
 
 
 def _run(spec: dict[str, Any], threads: int = 1) -> dict[str, Any]:
@@ -142,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=10.0, help="wall time per measurement [s]")
     ap.add_argument("--env", default="SoftSoil/LAV8x8-v0")
+    ap.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="keyword arguments of the env, values read as YAML (e.g. model=paper stuck_min_time=10)")
     ap.add_argument("--batch", type=int, nargs="+", default=[1, 8, 64], help="batch sizes of the batched env")
     ap.add_argument("--threads", type=int, default=os.cpu_count() or 1,
                     help="numba threads of the batched env (default: all cores)")
@@ -152,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.worker:
         print(json.dumps(_worker(json.loads(args.worker))))
         return 0
+    env_kwargs = _key_values(args.env_kwargs)
     base = _run({"kind": "baseline"})["rss_mb"]
     try:
         peer: dict[str, Any] | None = _run({"kind": "peer", "seconds": args.seconds})
@@ -161,12 +177,13 @@ def main(argv: list[str] | None = None) -> int:
         peer = None
     rows: list[tuple[str, int, dict[str, Any]]] = [("single (gym.make)", 1,
                                                      _run({"kind": "single", "env": args.env,
-                                                           "seconds": args.seconds}))]
+                                                           "seconds": args.seconds, "env_kwargs": env_kwargs}))]
     for n in args.batch:
         rows.append((f"batched (gym.make_vec), {n} envs", n,
-                     _run({"kind": "batched", "env": args.env, "num_envs": n, "seconds": args.seconds},
-                          threads=args.threads)))
-    print(f"{args.env}: random actions, resets included, {args.seconds:g} s per row, one process per row "
+                     _run({"kind": "batched", "env": args.env, "num_envs": n, "seconds": args.seconds,
+                           "env_kwargs": env_kwargs}, threads=args.threads)))
+    kw = f" {env_kwargs}" if env_kwargs else ""
+    print(f"{args.env}{kw}: random actions, resets included, {args.seconds:g} s per row, one process per row "
           f"(batched: {args.threads} numba threads)")
     print(f"{'environment':<34} {'steps/s':>10} {'x peer':>8} {'MB/env':>8}")
     for label, n, r in rows:

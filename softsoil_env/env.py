@@ -13,7 +13,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from . import config
-from .batch import FLAG_KEYS, T_ENERGY, T_PROGRESS, T_SLIP, EpisodeBatch, physical_info
+from .batch import FLAG_KEYS, T_ENERGY, T_PROGRESS, T_SLIP, VEHICLE_READINGS, WHEEL_READINGS, EpisodeBatch
 from .params import LB, ModelParams, ParameterError, TerrainParams, replace_checked, value_range
 from .simulation import SimStorage, Simulation, SimulationParams
 from .task import OBS_SIZE, RewardParams, observation_bounds
@@ -241,7 +241,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.sim = self._start_episode(self._batch.storage, 0, options)
         self._batch.begin(0, self.sim)
         terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
-        info = self._info(terms, np.zeros(len(FLAG_KEYS), dtype=np.bool_))
+        info = self._info(terms, (False,) * len(FLAG_KEYS))
         if self.render_mode == "human":
             self.render()
         return self._batch.obs[0].copy(), info
@@ -282,25 +282,25 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             raise ValueError(f"{err} (action space {self.action_space})") from None
         batch.advance(self._slots, torques)
         t = batch.terms[0]
-        f = batch.flags[0]
+        flags = batch.flags[0].tolist()
         terms = {"reward_progress": float(t[T_PROGRESS]), "reward_slip": float(t[T_SLIP]),
                  "reward_energy": float(t[T_ENERGY])}
         reward = float(t[T_PROGRESS] + t[T_SLIP] + t[T_ENERGY])
-        terminated = bool(f.any())
+        terminated = any(flags)
         truncated = bool(not terminated and self.sim.time >= self.time_limit - 1e-9)
-        info = self._info(terms, f)
+        info = self._info(terms, flags)
         if self.render_mode == "human":
             self.render()
         return batch.obs[0].copy(), reward, terminated, truncated, info
 
-    def _info(self, terms: dict[str, float], flags: npt.NDArray[np.bool_]) -> dict[str, Any]:
+    def _info(self, terms: dict[str, float], flags: Sequence[bool]) -> dict[str, Any]:
         sim = self.sim
-        assert sim is not None and self._batch is not None
+        batch = self._batch
+        assert sim is not None and batch is not None
         hull = sim.hull
         x = sim.position
         course = sim.course
         seg = course.segments[0] if len(course.segments) == 1 else course.segments[course.segment_at(x)]
-        readings = physical_info(self._batch.storage, slice(0, 1))
         info: dict[str, Any] = {
             **terms,
             "time_s": sim.time,
@@ -310,10 +310,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             "gvw_klb": sim.vehicle_params.gross_weight_klb,
             "terrain": seg.terrain.name,
         }
-        for key, value in readings.items():
-            info[key] = value[0] if value.ndim > 1 else float(value[0])
-        for key, flag in zip(FLAG_KEYS, flags):
-            info[key] = bool(flag)
+        # The physical readings (batch.physical_info): one copy, each wheel key a row of it.
+        info.update(zip(WHEEL_READINGS, batch.wheel_readings[0].copy()))
+        info.update(zip(VEHICLE_READINGS, batch.vehicle_readings[0].tolist()))
+        info.update(zip(FLAG_KEYS, (bool(f) for f in flags)))
         return info
 
     # ------------------------------------------------------------------ rendering

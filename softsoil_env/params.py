@@ -7,6 +7,7 @@ raises :class:`ParameterError` naming the field, the value and what was expected
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 from typing import Any
@@ -182,6 +183,7 @@ class TireParams:
         """Inflation pressure [Pa] used on the named terrain."""
         return dict(self.inflation_by_terrain).get(terrain_name, self.inflation_pressure)
 
+    @functools.lru_cache(maxsize=64)  # noqa: B019 - frozen, hashable, few distinct tires
     def road_deflection(self, load: float, inflation: float) -> float:
         """Deflection [m] of this tire on a rigid road under ``load`` [N] at ``inflation`` [Pa].
 

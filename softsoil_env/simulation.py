@@ -95,10 +95,11 @@ class SimulationParams:
 # Columns of SimStorage.scalars: grid origin [m] and cell size [m], engine power per wheel
 # [W], drive energy [J], off-course flag, the hull belly's geometry in the hull frame
 # (height, rear and front ends [m], width [m], damping [N s/m^3]) and its soil load [N],
-# the road top speed [m/s] (0: none) and the drag coefficient 0.5 rho C_d A [kg/m].
+# the road top speed [m/s] (0: none), the drag coefficient 0.5 rho C_d A [kg/m], and the
+# range of soil-memory cells written since the last reset (cleared at the next).
 (SC_ORIGIN, SC_CELL, SC_POWER, SC_ENERGY, SC_OFF_COURSE, SC_BELLY_Y, SC_BELLY_X0, SC_BELLY_X1, SC_BELLY_W,
- SC_BELLY_DAMP, SC_BELLY_LOAD, SC_TOP_SPEED, SC_DRAG) = range(13)
-SCALARS = 13
+ SC_BELLY_DAMP, SC_BELLY_LOAD, SC_TOP_SPEED, SC_DRAG, SC_DIRTY_LO, SC_DIRTY_HI) = range(15)
+SCALARS = 15
 #: Air density for the aerodynamic drag [kg/m^3] (ISA sea level, rounded).
 AIR_DENSITY = 1.2
 #: Points along the belly at which its soil contact is evaluated.
@@ -169,7 +170,7 @@ def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive
     origin = scalars[SC_ORIGIN]
     cell_size = scalars[SC_CELL]
     wheel_power = scalars[SC_POWER]
-    n_cells = memory.shape[2]
+    n_cells = memory.shape[1]
     off_course = False
     for w in range(wheel_track.shape[0]):
         row = state[w + 1]
@@ -177,8 +178,8 @@ def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive
         y = row[1]
         vx = row[2]
         spin = -row[5]
-        comp = memory[wheel_track[w], M_COMPACTION]
-        dug = memory[wheel_track[w], M_EXCAVATION]
+        comp = memory[wheel_track[w], :, M_COMPACTION]
+        dug = memory[wheel_track[w], :, M_EXCAVATION]
         ws = wheel_state[w]
         o = out[w]
         r = tire[w, st.R_RADIUS]
@@ -194,14 +195,18 @@ def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive
         cb = min(max(cb_raw, 0), n_cells - 1)
         # Direction of travel: follows sign(vx) over K_DIR_LENGTH of travel, held at rest.
         d = ws[WS_DIR]
-        if vx != 0.0:
+        if vx != 0.0 and d != math.copysign(1.0, vx):
             d += (math.copysign(1.0, vx) - d) * -math.expm1(-abs(vx) * dt / kp[K_DIR_LENGTH])
             ws[WS_DIR] = d
         wf = 0.5 * (1.0 + d)
-        tf = terrain_table[cell_segment[cf]]
-        tb = terrain_table[cell_segment[cb]]
-        s_front = st.cell_surface(comp[cf], dug[cf], tf[st.T_N], tf[st.T_K], tf[st.T_K0], tf[st.T_AU])
-        s_back = st.cell_surface(comp[cb], dug[cb], tb[st.T_N], tb[st.T_K], tb[st.T_K0], tb[st.T_AU])
+        s_front = 0.0
+        s_back = 0.0
+        if wf > 0.0:
+            tf = terrain_table[cell_segment[cf]]
+            s_front = st.cell_surface(comp[cf], dug[cf], tf[st.T_N], tf[st.T_K], tf[st.T_K0], tf[st.T_AU])
+        if wf < 1.0:
+            tb = terrain_table[cell_segment[cb]]
+            s_back = st.cell_surface(comp[cb], dug[cb], tb[st.T_N], tb[st.T_K], tb[st.T_K0], tb[st.T_AU])
         s_entry = wf * s_front + (1.0 - wf) * s_back
         base = wf * dug[cf] + (1.0 - wf) * dug[cb]  # top of the soil entering the contact
         prev_cell = int(ws[WS_CELL])
@@ -214,12 +219,16 @@ def wheel_soil_step(state: FloatArray, wheel_track: npt.NDArray[np.int64], drive
                     comp[k] = ws[WS_DEPTH]
                 if dug[k] < ws[WS_SHIFT]:
                     dug[k] = ws[WS_SHIFT]
+            scalars[SC_DIRTY_LO] = min(scalars[SC_DIRTY_LO], lo)
+            scalars[SC_DIRTY_HI] = max(scalars[SC_DIRTY_HI], hi)
         ter = terrain_table[cell_segment[c]]
         reload = st.reload_increment(comp[c], dug[c], ter)
         shift = max(dug[c] + reload, ws[WS_DIG])
         z_hist = max(comp[c] + reload, ws[WS_DEPTH])
         ws[WS_SLIP] = st.relax_slip(ws[WS_SLIP], spin, vx, ws[WS_RADIUS], dt, kp[K_RELAX], kp[K_FLOOR])
-        st.wheel_point(y + s_entry, s_entry, z_hist, ws[WS_SLIP], ter, tire[w], o, shift)
+        # The last substep's flat depth, relative to the soil's start, as the root finder's first guess.
+        guess = o[st.O_DEPTH] - o[st.O_SHIFT] + shift
+        st.wheel_point(y + s_entry, s_entry, z_hist, ws[WS_SLIP], ter, tire[w], o, shift, guess)
         r_eff = o[st.O_RADIUS_EFF]
         ws[WS_RADIUS] = r_eff
         ws[WS_CELL] = c
@@ -289,8 +298,9 @@ class SimStorage:
         self.suspension = np.zeros((n, N_WHEELS, SUSPENSION_COLUMNS))
         self.drive_torque = np.zeros((n, N_WHEELS))
         self.wheel_state = np.zeros((n, N_WHEELS, WHEEL_STATE))
-        #: Soil memory: [slot, track (left, right, belly strip), field (M_COMPACTION, M_EXCAVATION), cell] [m].
-        self.memory = np.zeros((n, MEMORY_TRACKS, MEMORY_FIELDS, n_cells))
+        #: Soil memory: [slot, track (left, right, belly strip), cell, field (M_COMPACTION, M_EXCAVATION)] [m]:
+        #: a cell's fields side by side, in one cache line.
+        self.memory = np.zeros((n, MEMORY_TRACKS, n_cells, MEMORY_FIELDS))
         self.cell_segment = np.zeros((n, n_cells), dtype=np.int64)
         self.terrain_table = np.zeros((n, max_segments, st.TERRAIN_COLUMNS))
         self.tire_table = np.zeros((n, N_WHEELS, st.TIRE_COLUMNS))
@@ -312,13 +322,13 @@ class SimStorage:
     @property
     def compaction(self) -> FloatArray:
         """Deepest compaction per slot, track and cell [m] (a view of :attr:`memory`)."""
-        return self.memory[:, :, M_COMPACTION]
+        return self.memory[:, :, :, M_COMPACTION]
 
     @property
     def excavation(self) -> FloatArray:
         """Depth at which the soil starts per slot, track and cell [m]: soil dug out by
         slipping wheels and plastic reloading increments (a view of :attr:`memory`)."""
-        return self.memory[:, :, M_EXCAVATION]
+        return self.memory[:, :, :, M_EXCAVATION]
 
     def bind(self, slot: int, vehicle: Vehicle) -> None:
         """Make ``vehicle`` (built on this slot's I/O rows) the one slot ``slot`` steps."""
@@ -454,7 +464,7 @@ def belly_contact(hull: FloatArray, sc: FloatArray, cell_segment: npt.NDArray[np
     (``docs/model.md`` sec. 8): Bekker's pressure for a plate of the belly's width,
     ``p = (k_c / b_h + k_phi) z^n`` on fresh soil, and Wong's stiff unloading and
     reloading line below the deepest the belly has pressed it, kept per cell in the
-    belly's own strip of the soil memory (``strip[M_COMPACTION]``), so that the hull
+    belly's own strip of the soil memory (``strip[:, M_COMPACTION]``), so that the hull
     does not bounce on the soil; a damping fades in over the first centimetre. The drag
     is the soil's shear strength on the contact, ``N tan(phi) + c A`` (the adhesion
     growing with the same fade), against the sliding, faded in over the fade speed so
@@ -464,13 +474,16 @@ def belly_contact(hull: FloatArray, sc: FloatArray, cell_segment: npt.NDArray[np
     if width <= 0.0:
         return 0.0, 0.0, 0.0, 0.0
     hx, hy, hvx, hvy, ang, om = hull[0], hull[1], hull[2], hull[3], hull[4], hull[5]
+    x0, x1, yb = sc[SC_BELLY_X0], sc[SC_BELLY_X1], sc[SC_BELLY_Y]
+    # No point of the belly can be below the surface (|sin| <= |angle|, cos >= 1 - angle^2 / 2).
+    if hy + yb - max(abs(x0), abs(x1)) * abs(ang) - abs(yb) * 0.5 * ang * ang > 0.0:
+        return 0.0, 0.0, 0.0, 0.0
     ca = math.cos(ang)
     sa = math.sin(ang)
-    x0, x1, yb = sc[SC_BELLY_X0], sc[SC_BELLY_X1], sc[SC_BELLY_Y]
     piece = (x1 - x0) / N_BELLY
     area = width * piece
     origin, cell_size = sc[SC_ORIGIN], sc[SC_CELL]
-    pressed = strip[M_COMPACTION]
+    pressed = strip[:, M_COMPACTION]
     n_cells = pressed.shape[0]
     fx = 0.0
     fy = 0.0
@@ -488,6 +501,8 @@ def belly_contact(hull: FloatArray, sc: FloatArray, cell_segment: npt.NDArray[np
         p = st.soil_pressure(z, pressed[cell], ter[st.T_N], ter[st.T_K_BELLY], ter[st.T_K0], ter[st.T_AU])
         if z > pressed[cell]:
             pressed[cell] = z
+            sc[SC_DIRTY_LO] = min(sc[SC_DIRTY_LO], cell)
+            sc[SC_DIRTY_HI] = max(sc[SC_DIRTY_HI], cell)
         vpx = hvx - om * ry
         vpy = hvy + om * rx
         wz = min(1.0, z / 0.01)
@@ -586,19 +601,39 @@ def _static_wheel_heights(sim: Simulation) -> npt.NDArray[np.float64]:
 @nb.njit(cache=True)
 def _bisect_height(load: float, terrain: FloatArray, tire: FloatArray) -> float:
     """Centre height above virgin soil [m] where the soil reaction equals ``load`` [N];
-    the axle height (0) if even that cannot carry it. The reaction falls as the wheel rises."""
+    the axle height (0) if even that cannot carry it. The reaction falls as the wheel rises.
+
+    Regula falsi with the Illinois modification on the bracket [0, r] (a dozen
+    evaluations instead of bisection's 48), to 1e-14 m.
+    """
     out = np.empty(st.OUT_COLUMNS)
     lo, hi = 0.0, tire[st.R_RADIUS]
     st.wheel_point(lo, 0.0, 0.0, 0.0, terrain, tire, out)
-    if out[st.O_LOAD] <= load:
+    g_lo = out[st.O_LOAD] - load
+    if g_lo <= 0.0:
         return lo
-    for _ in range(48):  # 2**-48 of the radius: below 1e-14 m
-        mid = 0.5 * (lo + hi)
+    g_hi = -load  # a wheel whose centre is a radius above the soil carries nothing
+    side = 0
+    for _ in range(200):
+        if hi - lo <= 1e-14:
+            break
+        mid = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+        if not (lo < mid < hi):
+            mid = 0.5 * (lo + hi)
         st.wheel_point(mid, 0.0, 0.0, 0.0, terrain, tire, out)
-        if out[st.O_LOAD] > load:
-            lo = mid
+        g = out[st.O_LOAD] - load
+        if g == 0.0:
+            return mid
+        if g > 0.0:
+            lo, g_lo = mid, g
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
         else:
-            hi = mid
+            hi, g_hi = mid, g
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
     return 0.5 * (lo + hi)
 
 
@@ -699,9 +734,15 @@ class Simulation:
         p = self.params
         s = self.storage
         i = self.slot
-        self.memory.reset()
-        self.vehicle = Vehicle(self.vehicle_params, grade=p.grade, x0=0.0, solver_iterations=p.solver_iterations,
-                               raw_in=s.raw_in[i], raw_out=s.raw_out[i])
+        self._clear_memory()
+        # The slot's vehicle of the last episode, restored to as-built, when it is the same vehicle.
+        last = s.vehicles[i]
+        if last is not None and last.matches(self.vehicle_params, p.grade, p.solver_iterations):
+            last.restore()
+            self.vehicle = last
+        else:
+            self.vehicle = Vehicle(self.vehicle_params, grade=p.grade, x0=0.0, solver_iterations=p.solver_iterations,
+                                   raw_in=s.raw_in[i], raw_out=s.raw_out[i])
         s.bind(i, self.vehicle)
         s.state[i] = self.vehicle.state
         self.vehicle.state = s.state[i]
@@ -724,6 +765,16 @@ class Simulation:
         if initial_speed != 0.0:
             self.set_speed(initial_speed)
 
+    def _clear_memory(self) -> None:
+        """Virgin soil: zero the cells the slot's last episodes wrote (``SC_DIRTY_*``), not the
+        whole grid (1.9 MB on a 1 km course)."""
+        sc = self._scalars
+        lo, hi = int(sc[SC_DIRTY_LO]), int(sc[SC_DIRTY_HI])
+        if hi >= lo:
+            self.storage.memory[self.slot, :, max(lo, 0):hi + 1, :] = 0.0
+        sc[SC_DIRTY_LO] = self.course.n_cells
+        sc[SC_DIRTY_HI] = -1.0
+
     def set_speed(self, speed: float) -> None:
         """Give every body forward speed ``speed`` [m/s], wheels free rolling (zero slip)."""
         self.vehicle.set_speed(speed, self.wheel_state[:, WS_RADIUS])
@@ -744,7 +795,10 @@ class Simulation:
         heights = _static_wheel_heights(self)
         state = v.read_state().copy()
         xl = v.wheel_x_local
-        slope, intercept = np.polyfit(xl, heights, 1)
+        # Least-squares line through the wheel heights along the hull, in closed form.
+        xm, hm = float(np.mean(xl)), float(np.mean(heights))
+        slope = float(np.sum((xl - xm) * (heights - hm)) / np.sum((xl - xm) ** 2))
+        intercept = hm - slope * xm
         pitch = math.atan(slope)
         c, s_ = math.cos(pitch), math.sin(pitch)
         hull_y = intercept + vp.cg_height * c

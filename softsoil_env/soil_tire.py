@@ -167,6 +167,17 @@ def unloading_stiffness(z_u: float, k_0: float, a_u: float) -> float:
     return k_0 + a_u * max(z_u, 0.0)
 
 
+@nb.njit(cache=True, inline="always")
+def _unloading_line(z_u: float, n: float, k: float, k_0: float, a_u: float) -> tuple[float, float]:
+    """``(p_u, k_u)``: the pressure soil compacted to ``z_u`` carried, and its unloading slope
+    (:func:`reload_stiffness`), with one evaluation of the virgin curve."""
+    p_u = _virgin_pressure(z_u, n, k)
+    k_u = unloading_stiffness(z_u, k_0, a_u)
+    if z_u > 0.0:
+        k_u = max(k_u, p_u / z_u)
+    return p_u, k_u
+
+
 @nb.njit(cache=True)
 def reload_stiffness(z_u: float, n: float, k: float, k_0: float, a_u: float) -> float:
     """Slope of the unloading/reloading line [N/m^3] of soil compacted to ``z_u`` [m].
@@ -175,10 +186,7 @@ def reload_stiffness(z_u: float, n: float, k: float, k_0: float, a_u: float) -> 
     the original surface: then the soil rebounds fully and the line runs from
     ``(z_u, p_u)`` to ``(0, 0)``, so a free surface carries no pressure.
     """
-    k_u = unloading_stiffness(z_u, k_0, a_u)
-    if z_u > 0.0:
-        k_u = max(k_u, _virgin_pressure(z_u, n, k) / z_u)
-    return k_u
+    return _unloading_line(z_u, n, k, k_0, a_u)[1]
 
 
 @nb.njit(cache=True)
@@ -189,8 +197,8 @@ def surface_depth(z_u: float, n: float, k: float, k_0: float, a_u: float) -> flo
     """
     if z_u <= 0.0:
         return 0.0
-    k_u = reload_stiffness(z_u, n, k, k_0, a_u)
-    return max(z_u - _virgin_pressure(z_u, n, k) / k_u, 0.0)
+    p_u, k_u = _unloading_line(z_u, n, k, k_0, a_u)
+    return max(z_u - p_u / k_u, 0.0)
 
 
 @nb.njit(cache=True)
@@ -201,23 +209,24 @@ def soil_pressure(d: float, z_u: float, n: float, k: float, k_0: float, a_u: flo
     """
     if d >= z_u:
         return _virgin_pressure(d, n, k)
-    k_u = reload_stiffness(z_u, n, k, k_0, a_u)
-    return max(_virgin_pressure(z_u, n, k) - k_u * (z_u - d), 0.0)
+    p_u, k_u = _unloading_line(z_u, n, k, k_0, a_u)
+    return max(p_u - k_u * (z_u - d), 0.0)
 
 
 @nb.njit(cache=True)
 def _flat_depth(d_bottom: float, s: float, z_u: float, n: float, k: float, k_0: float,
-                a_u: float, p_ground0: float, k_carcass: float) -> float:
+                a_u: float, p_ground0: float, k_carcass: float, guess: float = -1.0) -> float:
     """Depth d_A of the flat portion: soil pressure = ground pressure of the deflected tire.
 
     Solves ``p(d) = p_ground0 + k_carcass (d_bottom - d)`` for ``d`` in
     ``[s, d_bottom]``; the left side rises with d and the right side falls, so the
-    root is unique.
+    root is unique. ``guess``: a starting point for the Newton iteration on the
+    virgin curve (the last substep's depth; ignored outside the bracket), which then
+    stops at 1e-12 of the depth instead of 1e-15.
     """
     # Reloading branch (linear): exact.
     if z_u > s:
-        k_u = reload_stiffness(z_u, n, k, k_0, a_u)
-        p_u = _virgin_pressure(z_u, n, k)
+        p_u, k_u = _unloading_line(z_u, n, k, k_0, a_u)
         d = (p_ground0 + k_carcass * d_bottom - p_u + k_u * z_u) / (k_u + k_carcass)
         if d <= z_u:
             return min(max(d, s), d_bottom)
@@ -228,16 +237,24 @@ def _flat_depth(d_bottom: float, s: float, z_u: float, n: float, k: float, k_0: 
         d = (p_ground0 / k) ** (1.0 / n)
         return min(max(d, lo), hi)
     # Virgin branch: safeguarded Newton on f(d) = k d^n + k_c d - rhs0 (monotonic).
-    d = min(max((rhs0 / k) ** (1.0 / n), lo), hi)
+    warm = lo <= guess <= hi and guess > 0.0
+    d = guess if warm else min(max((rhs0 / k) ** (1.0 / n), lo), hi)
+    # From a warm start (the last substep's depth) to 1e-12 of the depth (1e-13 m: far below
+    # any physical effect), saving the iteration that would only confirm 1e-15.
+    tol = 1e-12 if warm else 1e-15
     for _ in range(60):
-        f = k * d**n + k_carcass * d - rhs0
+        dn = d**n
+        f = k * dn + k_carcass * d - rhs0
         if f > 0.0:
             hi = d
         else:
             lo = d
-        fp = n * k * d ** (n - 1.0) + k_carcass if d > 0.0 else math.inf
+        fp = n * k * dn / d + k_carcass if d > 0.0 else math.inf
         step = f / fp
         d_new = d - step
+        if abs(step) <= tol * max(d, 1e-300):  # converged (test before a fallback moves off the root)
+            d = min(max(d_new, lo), hi)
+            break
         if not (lo < d_new < hi):
             d_new = 0.5 * (lo + hi)
         if abs(d_new - d) <= 1e-15 * max(d, 1e-300) or hi - lo <= 1e-15 * hi:
@@ -319,9 +336,8 @@ def reload_increment(z_u: float, shift: float, terrain: FloatArray) -> float:
     loss = terrain[T_RELOAD_LOSS]
     if not (z > 0.0) or loss <= 0.0:
         return 0.0
-    n, k = terrain[T_N], terrain[T_K]
-    k_u = reload_stiffness(z, n, k, terrain[T_K0], terrain[T_AU])
-    return loss * _virgin_pressure(z, n, k) / k_u
+    p_u, k_u = _unloading_line(z, terrain[T_N], terrain[T_K], terrain[T_K0], terrain[T_AU])
+    return loss * p_u / k_u
 
 
 @nb.njit(cache=True, inline="always")
@@ -335,7 +351,7 @@ def _half_minus_g(a: float) -> float:
 
 @nb.njit(cache=True)
 def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray, tire: FloatArray,
-                out: FloatArray, shift: float = 0.0) -> None:
+                out: FloatArray, shift: float = 0.0, guess: float = -1.0) -> None:
     """Evaluate one wheel; write the :data:`OUT_COLUMNS` results into ``out``.
 
     Args:
@@ -349,6 +365,9 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
         out: Output row.
         shift: Depth [m] below the original surface at which the soil under the wheel
             starts (:func:`cell_surface`): soil dug out by slip and plastic reloading.
+        guess: The flat portion's depth below the original surface at the last substep [m]
+            (< 0: none), a starting point for the root finder (the root then to 1e-12 of
+            the depth instead of 1e-15).
     """
     for c in range(OUT_COLUMNS):
         out[c] = 0.0
@@ -383,7 +402,7 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     else:
         mode = MODE_ELASTIC
         lo_rel = max(s - e0, 0.0)
-        d_a = e0 + _flat_depth(d_bottom - e0, lo_rel, z_rel, n, k, k_0, a_u, p_ground0, k_carcass)
+        d_a = e0 + _flat_depth(d_bottom - e0, lo_rel, z_rel, n, k, k_0, a_u, p_ground0, k_carcass, guess - e0)
         deflection = d_bottom - d_a
         p_m = p_ground0 + k_carcass * deflection
         stop = tire[R_RIM_STOP]
@@ -391,7 +410,7 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
         if deflection > stop and k_rim > 0.0:
             # Past the rim stop the ground pressure rises k_rim per metre more.
             d_a = e0 + _flat_depth(d_bottom - e0, lo_rel, z_rel, n, k, k_0, a_u, p_ground0 - k_rim * stop,
-                                   k_carcass + k_rim)
+                                   k_carcass + k_rim, guess - e0)
             deflection = d_bottom - d_a
             p_m = p_ground0 + k_carcass * deflection + k_rim * max(deflection - stop, 0.0)
         section = tire[R_SECTION]
@@ -445,11 +464,13 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     j_fac = 1.0  # scale of the exit arc's shear displacement
     if tire[R_ARC] > 0.0 and i < 0.0:
         if a > 0.0:
-            arc_f = 2.0 * (r * max(_half_minus_g(a) + 2.0 * math.sin(0.5 * theta_1) ** 2 * g_a
+            hmg_a = _half_minus_g(a) if a < _SERIES else 0.5 * a - g_a
+            arc_f = 2.0 * (r * max(hmg_a + 2.0 * math.sin(0.5 * theta_1) ** 2 * g_a
                                    - math.sin(theta_1) * f_a, 0.0) + deflection * c_bc) / (r * a)
             i_front = min(i + (1.0 - i) * arc_f, 0.0)
         if e > 0.0:
-            arc_r = 2.0 * (r * max(_half_minus_g(e) + 2.0 * math.sin(0.5 * theta_2) ** 2 * g_e
+            hmg_e = _half_minus_g(e) if e < _SERIES else 0.5 * e - g_e
+            arc_r = 2.0 * (r * max(hmg_e + 2.0 * math.sin(0.5 * theta_2) ** 2 * g_e
                                    - math.sin(theta_2) * f_e, 0.0) + deflection * c_ad) / (r * e)
             j_fac = min(max((i + (1.0 - i) * arc_r) / i, 0.0), 1.0)
     j_b = i_front * r * a
@@ -597,7 +618,7 @@ def advance_dig(dig: float, base: float, slip_speed: float, speed: float, length
     x = max(dig - base, 0.0)
     y = abs(speed) * dt / max(length, 1e-3)
     decay = math.exp(-y)
-    phi = 1.0 - y * (0.5 - y / 6.0) if y < 1e-4 else -math.expm1(-y) / y  # (1 - e^-y) / y
+    phi = 1.0 - y * (0.5 - y / 6.0) if y < 1e-4 else (1.0 - decay) / y  # (1 - e^-y) / y
     return base + x * decay + kappa * abs(slip_speed) * dt * phi
 
 

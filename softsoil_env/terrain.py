@@ -76,9 +76,12 @@ class Course:
         self.cell_size = float(cell_size)
         self.origin = self.start - float(lead_in)
         self.n_cells = int(np.ceil((self.end + float(lead_out) - self.origin) / self.cell_size)) + 2
-        centres = self.origin + (np.arange(self.n_cells) + 0.5) * self.cell_size
-        bounds = np.array([s.end for s in self.segments[:-1]])
-        self.cell_segment = np.searchsorted(bounds, centres, side="right").astype(np.int64)
+        if len(self.segments) == 1:
+            self.cell_segment = np.zeros(self.n_cells, dtype=np.int64)
+        else:
+            centres = self.origin + (np.arange(self.n_cells) + 0.5) * self.cell_size
+            bounds = np.array([s.end for s in self.segments[:-1]])
+            self.cell_segment = np.searchsorted(bounds, centres, side="right").astype(np.int64)
 
     @property
     def length(self) -> float:
@@ -137,15 +140,15 @@ COMPACTION, EXCAVATION = 0, 1
 class TrackMemory:
     """Soil history of ``n_tracks`` wheel tracks over one course.
 
-    ``memory[t, COMPACTION, c]`` is the deepest compaction ``z_u`` [m] of cell c of
-    track t; ``memory[t, EXCAVATION, c]`` the depth [m] at which its soil starts, soil
+    ``memory[t, c, COMPACTION]`` is the deepest compaction ``z_u`` [m] of cell c of
+    track t; ``memory[t, c, EXCAVATION]`` the depth [m] at which its soil starts, soil
     above it having been dug out by slipping wheels or pressed down by plastic
     reloading increments (both from the original surface, ``docs/model.md`` sec. 4-5).
     """
 
     def __init__(self, course: Course, n_tracks: int = 2, memory: npt.NDArray[np.float64] | None = None) -> None:
         self.course = course
-        shape = (n_tracks, 2, course.n_cells)
+        shape = (n_tracks, course.n_cells, 2)
         if memory is not None and memory.shape != shape:
             raise ParameterError(f"soil memory storage of shape {memory.shape}: expected {shape}")
         self.memory = np.zeros(shape) if memory is None else memory
@@ -153,12 +156,12 @@ class TrackMemory:
     @property
     def compaction(self) -> npt.NDArray[np.float64]:
         """Deepest compaction per track and cell [m] (a view)."""
-        return self.memory[:, COMPACTION]
+        return self.memory[:, :, COMPACTION]
 
     @property
     def excavation(self) -> npt.NDArray[np.float64]:
         """Depth at which the soil starts per track and cell [m] (a view)."""
-        return self.memory[:, EXCAVATION]
+        return self.memory[:, :, EXCAVATION]
 
     def reset(self) -> None:
         """Virgin soil everywhere."""
@@ -171,7 +174,7 @@ class TrackMemory:
         x = self.course.origin + (np.arange(c0, c1, dtype=np.float64) + 0.5) * self.course.cell_size
         depth = np.empty(c1 - c0)
         m = self.memory[track]
-        _surface_profile(m[COMPACTION, c0:c1], m[EXCAVATION, c0:c1], self.course.cell_segment[c0:c1],
+        _surface_profile(m[c0:c1, COMPACTION], m[c0:c1, EXCAVATION], self.course.cell_segment[c0:c1],
                          terrain_table, depth)
         return x, depth
 

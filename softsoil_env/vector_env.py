@@ -207,7 +207,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             "pitch_rad": s.state[:, 0, 4].copy(),
             "gvw_klb": np.array([sim.vehicle_params.gross_weight_klb for sim in sims]),  # type: ignore[union-attr]
             "terrain": terrain,
-            **physical_info(s, slice(None)),
+            **physical_info(b, slice(None)),
         }
         for k, key in enumerate(FLAG_KEYS):
             info[key] = flags[:, k]

@@ -147,9 +147,11 @@ class VehicleParams:
         """
         x = self.cg_station - np.asarray(self.axle_stations)  # ahead of the CG
         half_weight = 0.5 * self.hull_mass * G
-        n = len(x)
-        a_mat = np.array([[n, x.sum()], [x.sum(), (x * x).sum()]])
-        a, b = np.linalg.solve(a_mat, np.array([half_weight, 0.0]))
+        # The 2x2 normal equations [[n, sum x], [sum x, sum x^2]] (a, b) = (W/2, 0), solved in closed form.
+        n, sx, sxx = float(len(x)), float(x.sum()), float((x * x).sum())
+        det = n * sxx - sx * sx
+        a = half_weight * sxx / det
+        b = -half_weight * sx / det
         return a + b * x
 
 
@@ -188,6 +190,8 @@ class Vehicle:
                  raw_in: npt.NDArray[np.float64] | None = None,
                  raw_out: npt.NDArray[np.float64] | None = None) -> None:
         self.params = p = params
+        self.grade = float(grade)
+        self.solver_iterations = int(solver_iterations)
         self.space = space = pymunk.Space()
         space.gravity = (-G * math.sin(grade), -G * math.cos(grade))
         space.damping = 1.0
@@ -198,6 +202,7 @@ class Vehicle:
         space.add(hull)
         self.hull = hull
         spring_force = p.static_spring_forces()
+        self._grooves: list[pymunk.GrooveJoint] = []
         self.wheels: list[pymunk.Body] = []
         self.wheel_x_local = np.empty(N_WHEELS)
         self.suspension = np.empty((N_WHEELS, SUSPENSION_COLUMNS))
@@ -207,9 +212,9 @@ class Vehicle:
                 i = len(self.wheels)
                 w = pymunk.Body(p.wheel_mass, p.wheel_spin_inertia)
                 w.position = (hull.position.x + xl, h0)
-                groove = pymunk.GrooveJoint(hull, w, (xl, -p.cg_height - p.suspension_travel),
-                                            (xl, -p.cg_height + p.suspension_travel), (0, 0))
+                groove = self._groove(w, xl)
                 space.add(w, groove)
+                self._grooves.append(groove)
                 self.wheels.append(w)
                 self.wheel_x_local[i] = xl
                 # Spring top on the hull, spring_length above the static wheel centre;
@@ -218,6 +223,7 @@ class Vehicle:
                                       p.spring_length + spring_force[axle] / p.suspension_stiffness,
                                       p.suspension_stiffness, p.suspension_damping)
         self.bodies = [hull, *self.wheels]
+        self._built_positions = [tuple(b.position) for b in self.bodies]
         n = len(self.bodies)
         self._flags_read = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGLE \
             | pb.BodyFields.ANGULAR_VELOCITY
@@ -249,6 +255,32 @@ class Vehicle:
         self._write_buf.set_float_buf(self.raw_out[: n * lay_w.float_stride])
         self.state = np.zeros((n, 7))  # x, y, vx, vy, angle, angular velocity, -
         self._bind_fast_io()
+        self.read_state()
+
+    def _groove(self, wheel: pymunk.Body, xl: float) -> pymunk.GrooveJoint:
+        p = self.params
+        return pymunk.GrooveJoint(self.hull, wheel, (xl, -p.cg_height - p.suspension_travel),
+                                  (xl, -p.cg_height + p.suspension_travel), (0, 0))
+
+    def matches(self, params: VehicleParams, grade: float, solver_iterations: int) -> bool:
+        """Whether this vehicle is the one ``Vehicle(params, grade=grade, x0=0, solver_iterations=...)`` builds."""
+        return (self.params == params and self.grade == float(grade)
+                and self.solver_iterations == int(solver_iterations))
+
+    def restore(self) -> None:
+        """Back to the state it was built in: every body where the constructor put it, at rest, with
+        no force, and new groove joints (no impulse carried over to warm-start the solver), so
+        that it steps exactly as a newly built vehicle would; far cheaper than building one."""
+        for b, pos in zip(self.bodies, self._built_positions):
+            b.position = pos
+            b.velocity = (0.0, 0.0)
+            b.angle = 0.0
+            b.angular_velocity = 0.0
+            b.force = (0.0, 0.0)
+            b.torque = 0.0
+        self.space.remove(*self._grooves)
+        self._grooves = [self._groove(w, float(xl)) for w, xl in zip(self.wheels, self.wheel_x_local)]
+        self.space.add(*self._grooves)
         self.read_state()
 
     # ------------------------------------------------------------------ state I/O

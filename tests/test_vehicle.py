@@ -532,3 +532,23 @@ def test_belly_carries_a_vehicle_the_wheels_cannot() -> None:
     assert np.all(sim.wheel_depth > 0.9 * sim.vehicle_params.tire.radius)
     off = make_sim("snow", gvw_klb=24, model=ModelParams(hull_contact=False))
     assert off.belly_load == 0.0 and off.hull[1] < sim.hull[1] - 0.05
+
+
+def test_a_reset_reuses_the_vehicle_and_replays_bit_for_bit() -> None:
+    """Reset restores the slot's vehicle (same bodies, new joints) instead of building a new one: the
+    episode after it is bit-identical to the same episode of a vehicle built afresh."""
+    rng = np.random.default_rng(11)
+    torques = rng.uniform(-3000.0, 3000.0, size=(40, N_WHEELS))
+    fresh = make_sim("dry_sand", settle_time=0.25)
+    used = make_sim("dry_sand", settle_time=0.25)
+    for tq in torques[::-1]:
+        used.step(tq)  # a different history first
+    vehicle = used.vehicle
+    used.reset()
+    assert used.vehicle is vehicle  # restored, not rebuilt
+    for tq in torques:
+        fresh.step(tq)
+        used.step(tq)
+    np.testing.assert_array_equal(used.vehicle.state, fresh.vehicle.state)
+    np.testing.assert_array_equal(used.wheel_state, fresh.wheel_state)
+    np.testing.assert_array_equal(used.memory.memory, fresh.memory.memory)
