@@ -223,7 +223,7 @@ class Vehicle:
                                       p.spring_length + spring_force[axle] / p.suspension_stiffness,
                                       p.suspension_stiffness, p.suspension_damping)
         self.bodies = [hull, *self.wheels]
-        self._built_positions = [tuple(b.position) for b in self.bodies]
+        self._built_positions = [(float(b.position.x), float(b.position.y)) for b in self.bodies]
         n = len(self.bodies)
         self._flags_read = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGLE \
             | pb.BodyFields.ANGULAR_VELOCITY
