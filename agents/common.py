@@ -75,20 +75,19 @@ def cli_error(prog: str, msg: str) -> int:
 def gym_make_kwargs(env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:
     """The keyword arguments for ``gym.make`` from the env's own keyword arguments.
 
-    The ids are registered with ``max_episode_steps = 800`` (40 s at 20 Hz), which
-    would cut a longer ``time_limit`` [s] short: when ``time_limit`` is given, the
-    step limit is set to match it (``time_limit * control_hz`` steps, rounded up).
+    The ids are registered with no step limit: each env truncates itself at its own
+    ``time_limit`` [s] for any ``control_hz``, so the arguments pass through as they are
+    (a copy); ``time_limit`` and ``control_hz`` are checked here for a clear error.
 
     Raises:
         AgentError: ``time_limit`` or ``control_hz`` not a positive finite number.
     """
     kw = dict(env_kwargs or {})
-    if "time_limit" in kw and "max_episode_steps" not in kw:
-        limit, hz = kw["time_limit"], kw.get("control_hz", DEFAULT_CONTROL_HZ)
-        for name, v in (("time_limit", limit), ("control_hz", hz)):
+    for name in ("time_limit", "control_hz"):
+        if name in kw:
+            v = kw[name]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
                 raise AgentError(f"env_kwargs {name} = {v!r}: expected a finite number > 0")
-        kw["max_episode_steps"] = math.ceil(float(limit) * float(hz) - 1e-9)
     return kw
 
 

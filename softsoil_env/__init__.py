@@ -11,7 +11,6 @@ from gymnasium.envs.registration import register, registry
 
 __version__ = "0.1.0"
 
-_MAX_STEPS = 800  # 40 s at 20 Hz: the paper's run
 ENV_IDS: dict[str, dict[str, Any]] = {
     "SoftSoil/LAV8x8-v0": {},
     "SoftSoil/LAV8x8-DrySand-v0": {"terrain": "dry_sand"},
@@ -22,13 +21,15 @@ SINGLE_WHEEL_ID = "SoftSoil/SingleWheel-v0"
 
 
 def _register() -> None:
+    # No step limit (max_episode_steps=None): every env truncates itself at its own
+    # ``time_limit`` [s] of simulated time, whatever its ``control_hz``.
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in registry:
             register(id=env_id, entry_point="softsoil_env.env:SoftSoilEnv", kwargs=dict(kwargs),
-                     max_episode_steps=_MAX_STEPS, vector_entry_point="softsoil_env.vector_env:SoftSoilVectorEnv")
+                     max_episode_steps=None, vector_entry_point="softsoil_env.vector_env:SoftSoilVectorEnv")
     if SINGLE_WHEEL_ID not in registry:
         register(id=SINGLE_WHEEL_ID, entry_point="softsoil_env.single_wheel_env:SingleWheelEnv",
-                 max_episode_steps=_MAX_STEPS)
+                 max_episode_steps=None)
 
 
 _register()

@@ -582,7 +582,8 @@ def test_train_cli_reports_a_missing_config(tmp_path: Path) -> None:
 def test_env_kwargs_helpers() -> None:
     assert parse_key_values(["course_length=800", "gvw_klb=[24, 32]", "terrain=lean_clay", "x=1e3"], "kw") == {
         "course_length": 800, "gvw_klb": [24, 32], "terrain": "lean_clay", "x": 1000.0}
-    assert gym_make_kwargs({"time_limit": 60})["max_episode_steps"] == 1200  # beyond the registered 800
-    assert gym_make_kwargs({"time_limit": 1.0, "control_hz": 10})["max_episode_steps"] == 10
+    # No step limit to match: the env's own time_limit truncates (tests/test_guards.py).
+    assert gym_make_kwargs({"time_limit": 60}) == {"time_limit": 60}
+    assert gym_make_kwargs({"time_limit": 1.0, "control_hz": 10}) == {"time_limit": 1.0, "control_hz": 10}
     with pytest.raises(AgentError, match="time_limit"):
         gym_make_kwargs({"time_limit": -1})
