@@ -30,7 +30,7 @@ from .vector_env import SoftSoilVectorEnv
 
 #: Per-step info keys copied into each sub-env's info dict (besides SB3's own).
 INFO_KEYS = ("time_s", "position_m", "speed_mps", "mean_slip", "drive_energy_J", "reached_goal", "immobilised",
-             "pitched_over")
+             "pitched_over", "out_of_bounds")
 
 
 class SB3VecEnv(VecEnv):

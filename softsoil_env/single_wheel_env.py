@@ -14,6 +14,7 @@ from gymnasium import spaces
 
 from . import config
 from . import soil_tire as st
+from .batch import out_of_bounds
 from .params import G, ParameterError, value_range
 from .simulation import (
     SC_CELL,
@@ -81,7 +82,10 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     Terminated at the end of the track (``reached_goal``), when immobilised
     (``immobilised``: less than ``stuck_distance`` in ``stuck_time`` s after
     ``stuck_min_time`` s, or sunk past ``stuck_depth`` of the radius) or on leaving the
-    soil memory backwards (``left_course``, more than 10 m behind the start); truncated
+    soil memory backwards (``left_course``, more than 10 m behind the start), or its state
+    left physical bounds (``out_of_bounds``, the runtime guard of the 8x8 env: a state not
+    finite, a speed or rim speed above 100 m/s, a centre more than the tire radius below
+    the original surface); truncated
     at ``time_limit`` s.
 
     ## Arguments
@@ -210,6 +214,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
         info = self._info(terms, False, False)
         info["left_course"] = False
+        info["out_of_bounds"] = False
         return self._obs(), info
 
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
@@ -230,10 +235,15 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         stuck = is_immobilised(rp, self._history, self.params.control_dt, self.time, self.out[0, st.O_DEPTH],
                                self.tire.radius)
         left = bool(self._scalars[SC_OFF_COURSE] > 0.0)
-        terminated = bool(reached or stuck or left)
+        bodies = np.array([(b.position.x, b.position.y, b.velocity.x, b.velocity.y, b.angle, b.angular_velocity)
+                           for b in (self._carriage, self._wheel)])
+        bodies[0, 5] = 0.0  # the carriage does not rotate (infinite moment): only the wheel's rim speed counts
+        oob = bool(out_of_bounds(bodies, self.tire.radius))
+        terminated = bool(reached or stuck or left or oob)
         truncated = bool(not terminated and self.time >= self.time_limit - 1e-9)
         info = self._info(terms, reached, stuck)
         info["left_course"] = left
+        info["out_of_bounds"] = oob
         return self._obs(), float(sum(terms.values())), terminated, truncated, info
 
     def render(self) -> npt.NDArray[np.uint8] | None:
