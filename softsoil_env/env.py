@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -43,6 +44,42 @@ def model_params(model: str | Mapping[str, Any] | ModelParams | None) -> ModelPa
         return replace_checked(ModelParams(), **dict(model))
     raise ParameterError(f"model = {model!r}: expected 'full', 'paper', a mapping of ModelParams fields or a "
                          "ModelParams")
+
+
+#: The physics substep range [s] the env accepts: the accuracy study (``python -m
+#: softsoil_env.accuracy``) shows 10 ms already failing on lean clay; coarser steps pitch the vehicle over.
+PHYSICS_DT_RANGE = (1e-4, 0.01)
+#: Largest ``|initial_speed|`` [m/s] (above the LAV's top speed of 27.8 m/s).
+MAX_INITIAL_SPEED = 30.0
+#: Largest ``max_torque`` [N m] per wheel.
+MAX_TORQUE = 20000.0
+#: Largest gross mass of a vehicle [kg] (:class:`~softsoil_env.vehicle.VehicleParams`' bound).
+MAX_GROSS_MASS = 2e5
+
+
+def _check_door(physics_dt: float, max_torque: float, speed_range: tuple[float, float], initial_speed: Any,
+                segment_length: Any, mixed_terrains: Any) -> None:
+    """The constructor's range checks (each a :class:`ParameterError` naming the value and the range)."""
+    lo, hi = PHYSICS_DT_RANGE
+    if not (isinstance(physics_dt, (int, float)) and not isinstance(physics_dt, bool)
+            and lo <= physics_dt <= hi):
+        raise ParameterError(f"physics_dt = {physics_dt!r}: expected {lo:g}..{hi:g} s (the accuracy study: "
+                             "coarser steps are inaccurate or unstable)")
+    if max_torque > MAX_TORQUE:
+        raise ParameterError(f"max_torque = {max_torque!r}: expected 0..{MAX_TORQUE:g} N m")
+    if not (-MAX_INITIAL_SPEED <= speed_range[0] and speed_range[1] <= MAX_INITIAL_SPEED):
+        raise ParameterError(f"initial_speed = {initial_speed!r}: expected "
+                             f"-{MAX_INITIAL_SPEED:g}..{MAX_INITIAL_SPEED:g} m/s")
+    try:
+        seg_lo, seg_hi = (float(v) for v in segment_length)
+    except (TypeError, ValueError):
+        seg_lo = seg_hi = math.nan
+    if not (math.isfinite(seg_lo) and math.isfinite(seg_hi) and 0.0 < seg_lo <= seg_hi):
+        raise ParameterError(f"segment_length = {segment_length!r}: expected a (min, max) pair of lengths in m "
+                             "with 0 < min <= max")
+    if isinstance(mixed_terrains, (str, bytes)):
+        raise ParameterError(f"mixed_terrains = {mixed_terrains!r}: expected a sequence of terrain names, "
+                             f"e.g. [{mixed_terrains!r}], not a string")
 
 
 class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -115,7 +152,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     * terminated, ``info["pitched_over"]``: ``|pitch| > pitch_limit``;
     * terminated, ``info["left_course"]``: a wheel's contact reached past either end of
       the soil memory (reversing more than 10 m past the start: its soil would be wrong);
-    * truncated: the time limit ``time_limit`` s (40 s by default, the paper's run).
+    * terminated, ``info["out_of_bounds"]``: the runtime guard (never in a sound episode):
+      a body's state is not finite, a body's speed or a wheel's rim speed is above
+      100 m/s, or a hull or wheel centre is more than the tire radius below the original
+      surface; the state has left physical bounds and the episode cannot go on;
+    * truncated: the time limit ``time_limit`` s of simulated time (40 s by default, the
+      paper's run), for any ``control_hz``: the ids are registered with no step limit.
 
     ## Arguments
 
@@ -126,10 +168,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     40 s, so the distance in 40 s is not cut short by the course's end), ``gvw_klb`` (a weight, or a
     (low, high) range drawn per reset; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (default per terrain), ``max_torque`` (N m per
-    unit action, default 3000), ``action_mode``, ``control_hz`` (default 20),
-    ``physics_dt`` (s, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg``,
+    unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (default 20),
+    ``physics_dt`` (s, 1e-4..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg``,
     ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
-    (m/s or a (low, high) range), the reward and termination weights of
+    (m/s or a (low, high) range, within -30..30), the reward and termination weights of
     :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,
     ``energy_weight``, ``progress_weight``, ``stuck_time``, ``stuck_distance``,
     ``stuck_min_time``, ``stuck_depth``, ``pitch_limit_deg``), ``model`` (the soil-tire model:
@@ -167,6 +209,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 20.0,
                  stuck_depth: float = 0.9, pitch_limit_deg: float = 45.0,
                  model: str | Mapping[str, Any] | ModelParams | None = None, render_mode: str | None = None) -> None:
+        init_kwargs = dict(locals())
+        init_kwargs.pop("self")
+        #: The constructor's arguments, to rebuild the env when unpickled (:meth:`__setstate__`).
+        self._init_kwargs: dict[str, Any] = init_kwargs
         if action_mode not in ACTION_MODES:
             raise ParameterError(f"action_mode = {action_mode!r}: expected one of {sorted(ACTION_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -180,6 +226,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             raise ParameterError(f"soil_scatter = {soil_scatter!r}: expected 0..0.5 (relative)")
         self._gvw_range = value_range("gvw_klb", gvw_klb, positive=True)
         self._speed_range = value_range("initial_speed", initial_speed, positive=False)
+        _check_door(physics_dt, max_torque, self._speed_range, initial_speed, segment_length, mixed_terrains)
         self.render_mode = render_mode
         self.action_mode = action_mode
         self.max_torque = float(max_torque)
@@ -195,6 +242,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             self._terrains = [terrain if isinstance(terrain, TerrainParams) else config.load_terrain(terrain)]
         self._mixed = mixed_terrains is not None
         self._vehicle_name = vehicle
+        self._vehicle = config.load_vehicle(vehicle)  # its own weight: the mass range to check against
+        self._check_weight(gvw_klb, self._gvw_range)
         self._vehicle = config.load_vehicle(vehicle, gvw_klb=self._gvw_range[0])
         self._inflation = None if inflation_kpa is None else float(inflation_kpa) * 1e3
         self.sim_params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz,
@@ -219,6 +268,53 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.max_segments = math.ceil(self.course_length / segment_length[0]) + 1 if self._mixed else 1
         self._batch: EpisodeBatch | None = None
         self._slots = np.zeros(1, dtype=np.int64)
+        # What rebuilds the episode in a copy: the generator and options it began with, and
+        # the drive torques [N m] of each step since (see __getstate__).
+        self._episode_start: tuple[np.random.Generator, dict[str, Any] | None] | None = None
+        self._episode_torques: list[npt.NDArray[np.float64]] = []
+
+    def _check_weight(self, gvw_klb: Any, lohi: tuple[float, float]) -> None:
+        """The whole weight range against the vehicle's valid mass range, in the user's unit (klb)."""
+        lo_klb = 8 * self._vehicle.wheel_mass / (1000.0 * LB)
+        hi_klb = MAX_GROSS_MASS / (1000.0 * LB)
+        if not (lo_klb < lohi[0] and lohi[1] <= hi_klb):
+            raise ParameterError(f"gvw_klb = {gvw_klb!r}: expected weights above {lo_klb:.4g} klb (the eight wheels) "
+                                 f"and at most {hi_klb:.4g} klb for vehicle {self._vehicle_name!r}")
+
+    # ------------------------------------------------------------------ pickle and copy
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What :meth:`__setstate__` needs to rebuild this env in the same state, bit for bit.
+
+        pymunk's spaces are C objects that neither pickle nor copy with their full state:
+        the groove joints' accumulated impulses (which warm-start the next step's solver)
+        are not reachable from Python, so a copy that set the bodies and the storage
+        arrays would step differently. The state is therefore the constructor's
+        arguments, the generator and reset options the episode began with, the drive
+        torques of every step since (the clipped, scaled actions) and the generator as it
+        is now: :meth:`__setstate__` builds the env, starts the same episode and replays
+        the torques, which reproduces every body, joint impulse and soil cell exactly
+        (the simulation is deterministic). Unpickling costs the replay of the episode so
+        far (up to ``time_limit`` s of simulation).
+        """
+        return {"init_kwargs": self._init_kwargs, "np_random": self.np_random,
+                "np_random_seed": self._np_random_seed, "spec": self.spec,
+                "episode_start": self._episode_start, "episode_torques": self._episode_torques}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild from :meth:`__getstate__`: construct, restart the episode and replay its steps."""
+        self.__init__(**state["init_kwargs"])  # type: ignore[misc]
+        self.spec = state["spec"]
+        start = state["episode_start"]
+        if start is not None:
+            self.np_random = copy.deepcopy(start[0])
+            self._begin_episode(start[1])
+            assert self._batch is not None
+            for torques in state["episode_torques"]:
+                self._batch.advance(self._slots, torques)
+            self._episode_torques = list(state["episode_torques"])
+        self.np_random = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
 
     # ------------------------------------------------------------------ episode
 
@@ -236,15 +332,23 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
-        if self._batch is None:
-            self._batch = EpisodeBatch([self])
-        self.sim = self._start_episode(self._batch.storage, 0, options)
-        self._batch.begin(0, self.sim)
+        self._begin_episode(options)
+        assert self._batch is not None
         terms = {"reward_progress": 0.0, "reward_slip": 0.0, "reward_energy": 0.0}
         info = self._info(terms, (False,) * len(FLAG_KEYS))
         if self.render_mode == "human":
             self.render()
         return self._batch.obs[0].copy(), info
+
+    def _begin_episode(self, options: dict[str, Any] | None) -> None:
+        """Start an episode from :attr:`np_random` as it is (and record how, for copies)."""
+        start = (copy.deepcopy(self.np_random), copy.deepcopy(options))
+        if self._batch is None:
+            self._batch = EpisodeBatch([self])
+        self.sim, self._episode_start, self._episode_torques = None, None, []
+        self.sim = self._start_episode(self._batch.storage, 0, options)
+        self._batch.begin(0, self.sim)
+        self._episode_start = start
 
     def _start_episode(self, storage: SimStorage, slot: int, options: dict[str, Any] | None) -> Simulation:
         """Draw this episode's vehicle, soil and course from :attr:`np_random`; build and settle its simulation."""
@@ -254,8 +358,15 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             raise ParameterError(f"reset options {unknown}: expected any of ['gvw_klb', 'initial_speed', "
                                  "'soil_scatter']")
         rng = self.np_random
-        gvw = self._draw(rng, value_range("gvw_klb", opts.get("gvw_klb", self._gvw_range), True))
-        v0 = self._draw(rng, value_range("initial_speed", opts.get("initial_speed", self._speed_range), False))
+        gvw_range = value_range("gvw_klb", opts.get("gvw_klb", self._gvw_range), True)
+        speed_range = value_range("initial_speed", opts.get("initial_speed", self._speed_range), False)
+        if "gvw_klb" in opts:
+            self._check_weight(opts["gvw_klb"], gvw_range)
+        if not (-MAX_INITIAL_SPEED <= speed_range[0] and speed_range[1] <= MAX_INITIAL_SPEED):
+            raise ParameterError(f"initial_speed = {opts['initial_speed']!r}: expected "
+                                 f"-{MAX_INITIAL_SPEED:g}..{MAX_INITIAL_SPEED:g} m/s")
+        gvw = self._draw(rng, gvw_range)
+        v0 = self._draw(rng, speed_range)
         sigma = opts.get("soil_scatter", self.soil_scatter)
         if not (isinstance(sigma, (int, float)) and 0.0 <= sigma <= 0.5):
             raise ParameterError(f"soil_scatter = {sigma!r}: expected 0..0.5")
@@ -281,6 +392,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         except ValueError as err:
             raise ValueError(f"{err} (action space {self.action_space})") from None
         batch.advance(self._slots, torques)
+        self._episode_torques.append(torques)
         t = batch.terms[0]
         flags = batch.flags[0].tolist()
         terms = {"reward_progress": float(t[T_PROGRESS]), "reward_slip": float(t[T_SLIP]),

@@ -10,6 +10,7 @@ given the same actions, including its later episodes (reset without a seed).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -39,8 +40,9 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             episode's first, and ``info["final_obs"]`` / ``info["final_info"]`` hold
             the last ones (masked by ``info["_final_obs"]``); ``DISABLED``: nothing is
             reset automatically; call ``reset(options={"reset_mask": mask})``.
-        max_episode_steps: Truncate after this many steps (``gym.make_vec`` passes the
-            id's 800); ``None`` = the env's own ``time_limit`` only.
+        max_episode_steps: Also truncate after this many steps; ``None`` (default, and
+            what ``gym.make_vec`` passes for the registered ids) = the env's own
+            ``time_limit`` [s] only, for any ``control_hz``.
         render_mode: ``None`` or ``"rgb_array"`` (a tuple of frames, one per sub-env).
         threads: Threads that share the sub-envs' physics (default: one per core;
             used from 8 sub-envs up). The trajectories do not depend on it.
@@ -56,6 +58,9 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
                  max_episode_steps: int | None = None, render_mode: str | None = None, threads: int | None = None,
                  **kwargs: Any) -> None:
+        self._init_kwargs: dict[str, Any] = {"num_envs": num_envs, "autoreset_mode": autoreset_mode,
+                                             "max_episode_steps": max_episode_steps, "render_mode": render_mode,
+                                             "threads": threads, **kwargs}
         if not (isinstance(num_envs, (int, np.integer)) and not isinstance(num_envs, bool) and num_envs >= 1):
             raise ParameterError(f"num_envs = {num_envs!r}: expected an integer >= 1")
         try:
@@ -85,14 +90,57 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
         self._started = False
         self._all = self.batch.all_slots
+        # Per sub-env, what rebuilds its episode in a copy: the generator and options it
+        # began with and the drive torques [N m] of each of its steps since (see __getstate__).
+        self._episode_start: list[tuple[np.random.Generator, dict[str, Any] | None] | None] = \
+            [None] * self.num_envs
+        self._episode_torques: list[list[npt.NDArray[np.float64]]] = [[] for _ in range(self.num_envs)]
+
+    # ------------------------------------------------------------------ pickle and copy
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What :meth:`__setstate__` needs to rebuild this env in the same state, bit for bit.
+
+        As :meth:`SoftSoilEnv.__getstate__ <softsoil_env.env.SoftSoilEnv.__getstate__>`
+        (pymunk's joint impulses cannot be read from Python): the constructor's
+        arguments and, per sub-env, the generator and options its episode began with, the
+        drive torques of its steps since and its generator now; plus the step counters,
+        the needs-reset flags and whether the first reset happened. Unpickling replays
+        each sub-env's episode so far in its own slot (the slots never interact).
+        """
+        return {"init_kwargs": self._init_kwargs, "spec": self.spec, "started": self._started,
+                "steps": self._steps, "needs_reset": self._needs_reset, "episode_start": self._episode_start,
+                "episode_torques": self._episode_torques,
+                "np_random": [(env.np_random, env._np_random_seed) for env in self.envs]}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild from :meth:`__getstate__`: construct, restart each episode and replay its steps."""
+        self.__init__(**state["init_kwargs"])  # type: ignore[misc]
+        self.spec = state["spec"]
+        batch = self.batch
+        for i, (env, start) in enumerate(zip(self.envs, state["episode_start"])):
+            if start is not None:
+                env.np_random = copy.deepcopy(start[0])
+                self._begin(i, None, start[1])
+                slot = self._all[i:i + 1]
+                for torques in state["episode_torques"][i]:
+                    batch.advance(slot, torques)
+                self._episode_torques[i] = list(state["episode_torques"][i])
+            env.np_random, env._np_random_seed = state["np_random"][i]
+        self._steps[:] = state["steps"]
+        self._needs_reset[:] = state["needs_reset"]
+        self._started = state["started"]
 
     # ------------------------------------------------------------------ episodes
 
     def _begin(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
         env = self.envs[i]
         gym.Env.reset(env, seed=seed)  # seeds the sub-env's generator exactly as SoftSoilEnv.reset does
+        start = (copy.deepcopy(env.np_random), copy.deepcopy(options))
         env.sim = env._start_episode(self.batch.storage, i, options)
         self.batch.begin(i, env.sim)
+        self._episode_start[i] = start
+        self._episode_torques[i] = []
         self._steps[i] = 0
         self._needs_reset[i] = False
 
@@ -148,6 +196,8 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             active, resetting = self._all, self._all[:0]
         if len(active):
             batch.advance(active, torques[active])
+            for i in active:
+                self._episode_torques[i].append(torques[i:i + 1])
             self._steps[active] += 1
             rewards[active] = batch.rewards(active)
             term = batch.flags[active].any(axis=1)

@@ -197,6 +197,19 @@ def test_nan_action_raises(env_id):
     ({"render_mode": "ascii"}, "ascii"),
     ({"soil_scatter": 2.0}, "soil_scatter"),
     ({"pitch_limit_deg": -1.0}, "pitch_limit"),
+    ({"physics_dt": 0.02}, r"physics_dt = 0\.02: expected 0\.0001\.\.0\.01 s"),
+    ({"physics_dt": 0.0101}, r"physics_dt = 0\.0101"),
+    ({"physics_dt": 5e-5}, r"physics_dt = 5e-05: expected 0\.0001\.\.0\.01"),
+    ({"initial_speed": 31.0}, r"initial_speed = 31\.0: expected -30\.\.30 m/s"),
+    ({"initial_speed": (-45.0, 5.0)}, r"initial_speed = \(-45\.0, 5\.0\): expected -30\.\.30"),
+    ({"initial_speed": (0.0, 35.0)}, r"initial_speed = \(0\.0, 35\.0\)"),
+    ({"max_torque": 25000.0}, r"max_torque = 25000\.0: expected 0\.\.20000 N m"),
+    ({"gvw_klb": 1000.0}, r"gvw_klb = 1000\.0: expected .* klb"),
+    ({"gvw_klb": (24.0, 500.0)}, r"gvw_klb = \(24\.0, 500\.0\): expected .*at most 440\.9 klb"),
+    ({"gvw_klb": (0.5, 28.0)}, r"gvw_klb = \(0\.5, 28\.0\): expected weights above .* klb"),
+    ({"segment_length": (0, 0)}, r"segment_length = \(0, 0\): expected .*0 < min <= max"),
+    ({"segment_length": (40.0, 15.0)}, r"segment_length = \(40\.0, 15\.0\): expected"),
+    ({"mixed_terrains": "dry_sand"}, r"mixed_terrains = 'dry_sand': expected a sequence of terrain names"),
 ])
 def test_bad_constructor_arguments_raise_clear_errors(kwargs, needle):
     """Bad arguments raise ParameterError naming the value."""

@@ -8,12 +8,17 @@ and the constructor's refusals are tested in tests/test_env.py.
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
+from gymnasium.vector import AutoresetMode
 
 import softsoil_env
 from softsoil_env.batch import out_of_bounds
+from softsoil_env.params import ParameterError
 
 IDLE = {"stuck_min_time": 100.0, "course_length": 100.0}  # no torque, never immobilised: runs to the limit
 
@@ -61,6 +66,107 @@ def test_vector_env_truncates_at_the_env_time_limit(hz: float, limit_s: float, s
             assert not trunc.any(), k
     assert trunc.all()
     np.testing.assert_allclose(info["time_s"], limit_s)
+
+
+# ---------------------------------------------------------------------- 2. pickle and deepcopy
+
+
+def _same(a: object, b: object) -> bool:
+    """Equal, bit for bit, through dicts, lists, tuples and (object) arrays."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray) and a.dtype == object:
+        return isinstance(b, np.ndarray) and a.shape == b.shape and all(
+            _same(x, y) for x, y in zip(a.ravel(), b.ravel()))
+    if isinstance(a, (np.ndarray, float, int, np.number, bool, np.bool_)):
+        return bool(np.array_equal(a, b))
+    return a == b
+
+
+def _copies(env: object) -> list[object]:
+    return [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+
+
+def _strip_wall_time(infos: list[dict]) -> list[dict]:
+    """SB3's episode record carries a wall-clock time ``t``: the one thing a copy cannot share."""
+    out = []
+    for d in infos:
+        d = dict(d)
+        if "episode" in d:
+            d["episode"] = {k: v for k, v in d["episode"].items() if k != "t"}
+        out.append(d)
+    return out
+
+
+def test_single_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", time_limit=1.0)
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(7):
+        env.step(rng.uniform(-1, 1, 8).astype(np.float32))
+    copies = _copies(env)
+    actions = rng.uniform(-1, 1, (20, 8)).astype(np.float32)
+    ends = 0
+    for a in actions:
+        ref = env.step(a)
+        for c in copies:
+            assert _same(c.step(a), ref)
+        if ref[2] or ref[3]:  # the next episode too: the generator was copied
+            ends += 1
+            ref_reset = env.reset()
+            for c in copies:
+                assert _same(c.reset(), ref_reset)
+    assert ends == 1  # 7 + 13 steps: the 1-s episode ended and the next one was compared
+
+
+def test_single_env_pickles_before_reset_and_keeps_its_arguments() -> None:
+    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0", control_hz=40.0, gvw_klb=(24.0, 32.0))
+    for c in _copies(env):
+        assert c.unwrapped.sim_params == env.unwrapped.sim_params
+        assert _same(c.reset(seed=1), env.reset(seed=1))
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_vector_env_pickle_and_deepcopy_resume_bit_for_bit(mode: AutoresetMode) -> None:
+    venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v0", num_envs=3, vectorization_mode="vector_entry_point",
+                        autoreset_mode=mode, time_limit=1.0)
+    venv.reset(seed=5)
+    rng = np.random.default_rng(1)
+    for k in range(15):
+        a = rng.uniform(-1, 1, (3, 8)).astype(np.float32)
+        if k == 3:
+            a[1] = 1.0
+        venv.step(a)
+    copies = _copies(venv)
+    for _ in range(20):  # through the episode ends at step 20 and the autoresets
+        a = rng.uniform(-1, 1, (3, 8)).astype(np.float32)
+        ref = venv.step(a)
+        for c in copies:
+            assert _same(c.step(a), ref)
+    assert venv.unwrapped._steps.tolist() == copies[0].unwrapped._steps.tolist()
+
+
+def test_sb3_vec_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
+    from softsoil_env.sb3 import SB3VecEnv
+
+    venv = SB3VecEnv("SoftSoil/LAV8x8-DrySand-v0", n_envs=3, seed=0, time_limit=1.0)
+    venv.reset()
+    rng = np.random.default_rng(2)
+    for _ in range(12):
+        venv.step(rng.uniform(-1, 1, (3, 8)).astype(np.float32))
+    copies = _copies(venv)
+    n_done = 0
+    for _ in range(20):
+        a = rng.uniform(-1, 1, (3, 8)).astype(np.float32)
+        obs, rew, done, infos = venv.step(a)
+        n_done += int(done.sum())
+        for c in copies:
+            o2, r2, d2, i2 = c.step(a)
+            assert _same((o2, r2, d2), (obs, rew, done))
+            assert _same(_strip_wall_time(i2), _strip_wall_time(infos))
+    assert n_done == 3
 
 
 # ---------------------------------------------------------------------- 3. the runtime guard
@@ -137,3 +243,17 @@ def test_guard_never_fires_in_normal_episodes(env_id: str) -> None:
         assert not info["out_of_bounds"], info
         if term or trunc:
             env.reset()
+
+
+# ---------------------------------------------------------------------- 4. reset options at the door
+
+
+def test_reset_options_are_checked_as_the_constructor_arguments() -> None:
+    """(The constructor's refusals: tests/test_env.py::test_bad_constructor_arguments_raise_clear_errors.)"""
+    env = gym.make("SoftSoil/LAV8x8-v0")
+    with pytest.raises(ParameterError, match=r"initial_speed = 50\.0: expected -30\.\.30 m/s"):
+        env.reset(seed=0, options={"initial_speed": 50.0})
+    with pytest.raises(ParameterError, match=r"gvw_klb = \(24\.0, 500\.0\): expected .* klb"):
+        env.reset(seed=0, options={"gvw_klb": (24.0, 500.0)})
+    _, info = env.reset(seed=0, options={"initial_speed": (-30.0, 30.0), "gvw_klb": 32.0})
+    assert info["gvw_klb"] == pytest.approx(32.0)
