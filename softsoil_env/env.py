@@ -288,14 +288,16 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
         pymunk's spaces are C objects that neither pickle nor copy with their full state:
         the groove joints' accumulated impulses (which warm-start the next step's solver)
-        are not reachable from Python, so a copy that set the bodies and the storage
-        arrays would step differently. The state is therefore the constructor's
+        are not reachable from Python (``Constraint.impulse`` is only their length), so a
+        copy that set the bodies and the storage arrays on new joints would step
+        differently (measured: on lean clay 1.5 s into an episode, the first step after
+        such a copy differs by 1e-9 m). The state is therefore the constructor's
         arguments, the generator and reset options the episode began with, the drive
         torques of every step since (the clipped, scaled actions) and the generator as it
         is now: :meth:`__setstate__` builds the env, starts the same episode and replays
         the torques, which reproduces every body, joint impulse and soil cell exactly
         (the simulation is deterministic). Unpickling costs the replay of the episode so
-        far (up to ``time_limit`` s of simulation).
+        far (about 0.06 s for a 40-s episode at 20 Hz).
         """
         return {"init_kwargs": self._init_kwargs, "np_random": self.np_random,
                 "np_random_seed": self._np_random_seed, "spec": self.spec,

@@ -37,10 +37,14 @@ class SB3VecEnv(VecEnv):
     """stable-baselines3 view of a :class:`SoftSoilVectorEnv` (same-step autoreset).
 
     Args:
-        env_id: A registered SoftSoil id (its kwargs and ``max_episode_steps`` apply).
+        env_id: A registered SoftSoil id (its kwargs apply; episodes end at the env's
+            ``time_limit`` [s]).
         n_envs: Number of sub-environments.
         seed: Seed of the first reset (sub-env i gets ``seed + i``); ``None`` = random.
         **kwargs: Overrides of the env's arguments.
+
+    It pickles and deep-copies as its :class:`SoftSoilVectorEnv` does (rebuilt and
+    replayed, bit for bit), with its episode returns and lengths.
     """
 
     def __init__(self, env_id: str, n_envs: int = 1, seed: int | None = None, **kwargs: Any) -> None:
