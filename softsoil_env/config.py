@@ -55,6 +55,12 @@ def list_presets(kind: str) -> list[str]:
     return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
 
 
+def preset_path(kind: str, name_or_path: str | Path) -> Path:
+    """The file a preset name (under ``configs/<kind>/``) or a ``.yaml`` path stands for."""
+    p = Path(name_or_path)
+    return p if p.suffix in (".yaml", ".yml") else preset_dir(kind) / f"{name_or_path}.yaml"
+
+
 def load_yaml(kind: str, name_or_path: str | Path) -> dict[str, Any]:
     """Read a preset by name (shipped under ``configs/<kind>/``) or by file path.
 
@@ -66,9 +72,7 @@ def load_yaml(kind: str, name_or_path: str | Path) -> dict[str, Any]:
             not valid YAML or repeats a key (the file and the line named), or it is not a
             YAML mapping.
     """
-    p = Path(name_or_path)
-    if p.suffix not in (".yaml", ".yml"):
-        p = preset_dir(kind) / f"{name_or_path}.yaml"
+    p = preset_path(kind, name_or_path)
     if not p.is_file():
         raise ParameterError(f"unknown {kind[:-1]} {str(name_or_path)!r}: expected one of "
                              f"{list_presets(kind)} or a path to a .yaml file")
@@ -177,10 +181,27 @@ _TERRAIN_SPEC: dict[str, tuple[str, Callable[[Any], Any]]] = {
 }
 
 
+def build(cls: Callable[..., Any], kw: Mapping[str, Any], data: Mapping[str, Any],
+          spec: Mapping[str, tuple[str, Callable[[Any], Any]]], owner: str) -> Any:
+    """``cls(**kw)``, a range error restated with the key and the value as written in ``data``.
+
+    The dataclass checks its fields in SI units; a user who wrote ``k_phi_kn: -3`` in a
+    file is told ``k_phi_kn = -3`` and the file (``owner``), with the SI check after it.
+    """
+    try:
+        return cls(**kw)
+    except ParameterError as err:
+        keys = [k for k, (fld, _) in spec.items() if fld == err.field and k in data]
+        if not keys:
+            raise
+        raise ParameterError(f"{owner}: {keys[0]} = {data[keys[0]]!r} is out of range ({err}; "
+                             "the check is in SI units)", field=err.field) from None
+
+
 def terrain_from_dict(data: Mapping[str, Any], owner: str = "terrain") -> TerrainParams:
     """Build :class:`TerrainParams` from a YAML-style mapping (units in key names)."""
     kw = convert(data, _TERRAIN_SPEC, owner, required=tuple(k for k in _TERRAIN_SPEC if k != "description"))
-    return TerrainParams(**kw)
+    return build(TerrainParams, kw, data, _TERRAIN_SPEC, owner)
 
 
 def load_terrain(name_or_path: str | Path, **overrides: Any) -> TerrainParams:
@@ -191,7 +212,7 @@ def load_terrain(name_or_path: str | Path, **overrides: Any) -> TerrainParams:
         **overrides: YAML-style keys that replace the file's, e.g. ``phi_deg=30``.
     """
     data = {**load_yaml("terrains", name_or_path), **overrides}
-    return terrain_from_dict(data, owner=f"terrain {str(name_or_path)!r}")
+    return terrain_from_dict(data, owner=f"terrain {str(name_or_path)!r} ({preset_path('terrains', name_or_path)})")
 
 
 def _pressure_map(x: Any) -> tuple[tuple[str, float], ...]:
@@ -222,13 +243,14 @@ _TIRE_SPEC: dict[str, tuple[str, Callable[[Any], Any]]] = {
 
 def tire_from_dict(data: Mapping[str, Any], owner: str = "tire") -> TireParams:
     """Build :class:`TireParams` from a YAML-style mapping."""
-    return TireParams(**convert(data, _TIRE_SPEC, owner, required=("radius_m", "width_m", "inflation_kpa")))
+    kw = convert(data, _TIRE_SPEC, owner, required=("radius_m", "width_m", "inflation_kpa"))
+    return build(TireParams, kw, data, _TIRE_SPEC, owner)
 
 
 def load_tire(name_or_path: str | Path = "lav_11.00-16", **overrides: Any) -> TireParams:
     """Load a tire preset (default the LAV's 11.00-16)."""
     data = {**load_yaml("tires", name_or_path), **overrides}
-    return tire_from_dict(data, owner=f"tire {str(name_or_path)!r}")
+    return tire_from_dict(data, owner=f"tire {str(name_or_path)!r} ({preset_path('tires', name_or_path)})")
 
 
 _VEHICLE_SPEC: dict[str, tuple[str, Callable[[Any], Any]]] = {
@@ -290,7 +312,7 @@ def load_vehicle(name_or_path: str | Path = "lav25", gvw_klb: float | None = Non
     if "gross_mass" not in kw:
         raise ParameterError(f"{owner}: missing gvw_klb or mass_kg")
     kw["tire"] = tire if tire is not None else load_tire(kw["tire"])
-    return VehicleParams(**kw)
+    return build(VehicleParams, kw, data, _VEHICLE_SPEC, owner)
 
 
 def load_scenario(name_or_path: str | Path = "paper_stepped") -> PaperScenario:

@@ -53,8 +53,14 @@ PHYSICS_DT_RANGE = (1e-4, 0.01)
 MAX_INITIAL_SPEED = 30.0
 #: Largest ``max_torque`` [N m] per wheel.
 MAX_TORQUE = 20000.0
-#: Largest gross mass of a vehicle [kg] (:class:`~softsoil_env.vehicle.VehicleParams`' bound).
-MAX_GROSS_MASS = 2e5
+#: Inflation pressures [kPa] the env accepts: the range the robustness script
+#: (``python -m softsoil_env.robustness``) runs at its extremes; the presets use 100-350.
+INFLATION_KPA_RANGE = (60.0, 400.0)
+#: Weights the env accepts, as shares of the vehicle preset's own (16..40 klb for the 28-klb
+#: LAV, the paper's 24-32 inside): outside, a light LAV pitches over under full torque
+#: and above 100 klb its hull is pressed below the surface (``python -m softsoil_env.robustness``
+#: runs the extremes).
+GVW_SHARE_RANGE = (4.0 / 7.0, 10.0 / 7.0)
 
 
 def _check_door(physics_dt: float, max_torque: float, speed_range: tuple[float, float], initial_speed: Any,
@@ -166,8 +172,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     drawn at each reset; default ``None`` = uniform course), ``segment_length``
     ((min, max) m), ``course_length`` (m, default 1000: the fastest vehicle covers about 960 m in
     40 s, so the distance in 40 s is not cut short by the course's end), ``gvw_klb`` (a weight, or a
-    (low, high) range drawn per reset; default 28), ``vehicle`` (preset, default
-    ``"lav25"``), ``inflation_kpa`` (default per terrain), ``max_torque`` (N m per
+    (low, high) range drawn per reset, within 16..40 for the LAV; default 28), ``vehicle`` (preset, default
+    ``"lav25"``), ``inflation_kpa`` (60..400, default per terrain), ``max_torque`` (N m per
     unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (default 20),
     ``physics_dt`` (s, 1e-4..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg``,
     ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
@@ -245,10 +251,27 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self._vehicle = config.load_vehicle(vehicle)  # its own weight: the mass range to check against
         self._check_weight(gvw_klb, self._gvw_range)
         self._vehicle = config.load_vehicle(vehicle, gvw_klb=self._gvw_range[0])
+        if inflation_kpa is not None:
+            lo, hi = INFLATION_KPA_RANGE
+            if not (isinstance(inflation_kpa, (int, float)) and lo <= inflation_kpa <= hi):
+                raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
+                                     f"terrain) or {lo:g}..{hi:g} kPa")
         self._inflation = None if inflation_kpa is None else float(inflation_kpa) * 1e3
-        self.sim_params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz,
-                                           settle_time=settle_time, grade=math.radians(grade_deg),
-                                           model=model_params(model))
+        if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and control_hz > 0.0):
+            raise ParameterError(f"control_hz = {control_hz!r}: expected a finite rate > 0 Hz")
+        try:
+            self.sim_params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz,
+                                               settle_time=settle_time, grade=math.radians(grade_deg),
+                                               model=model_params(model))
+        except ParameterError as err:
+            if err.field == "control_dt":
+                raise ParameterError(f"control_hz = {control_hz!r} with physics_dt = {physics_dt!r} s: expected a "
+                                     f"control period of a whole number of physics steps, 1e-5..10 s ({err})",
+                                     field="control_hz") from None
+            if err.field == "grade":
+                raise ParameterError(f"grade_deg = {grade_deg!r}: expected -45..45 deg ({err})",
+                                     field="grade_deg") from None
+            raise
         self.reward_params = RewardParams(progress_weight=progress_weight, slip_threshold=slip_threshold,
                                           slip_weight=slip_weight, slip_penalty=slip_penalty,
                                           energy_weight=energy_weight,
@@ -275,11 +298,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     def _check_weight(self, gvw_klb: Any, lohi: tuple[float, float]) -> None:
         """The whole weight range against the vehicle's valid mass range, in the user's unit (klb)."""
-        lo_klb = 8 * self._vehicle.wheel_mass / (1000.0 * LB)
-        hi_klb = MAX_GROSS_MASS / (1000.0 * LB)
-        if not (lo_klb < lohi[0] and lohi[1] <= hi_klb):
-            raise ParameterError(f"gvw_klb = {gvw_klb!r}: expected weights above {lo_klb:.4g} klb (the eight wheels) "
-                                 f"and at most {hi_klb:.4g} klb for vehicle {self._vehicle_name!r}")
+        ref = self._vehicle.gross_weight_klb
+        lo_klb, hi_klb = GVW_SHARE_RANGE[0] * ref, GVW_SHARE_RANGE[1] * ref
+        if not (lo_klb - 1e-9 <= lohi[0] and lohi[1] <= hi_klb + 1e-9):
+            raise ParameterError(f"gvw_klb = {gvw_klb!r}: expected weights {lo_klb:.4g}..{hi_klb:.4g} klb for vehicle "
+                                 f"{self._vehicle_name!r} ({GVW_SHARE_RANGE[0]:g}..{GVW_SHARE_RANGE[1]:g} of its "
+                                 f"{ref:.4g} klb: the range the robustness script runs at its extremes)")
 
     # ------------------------------------------------------------------ pickle and copy
 

@@ -20,7 +20,15 @@ LB = 0.45359237
 
 
 class ParameterError(ValueError):
-    """A parameter is missing, unknown, or outside its physical range."""
+    """A parameter is missing, unknown, or outside its physical range.
+
+    ``field``: the dataclass field refused by a range check (``None`` when not one), so a
+    caller that built the dataclass from a file can name the file's key instead.
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 def _check(owner: str, name: str, value: Any, lo: float | None, hi: float | None,
@@ -29,7 +37,7 @@ def _check(owner: str, name: str, value: Any, lo: float | None, hi: float | None
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{owner}.{name} = {value!r}: expected a number") from None
+        raise ParameterError(f"{owner}.{name} = {value!r}: expected a number", field=name) from None
     bad = not math.isfinite(v)
     if lo is not None:
         bad |= v <= lo if lo_open else v < lo
@@ -39,7 +47,8 @@ def _check(owner: str, name: str, value: Any, lo: float | None, hi: float | None
         lb = "" if lo is None else f"{'>' if lo_open else '>='} {lo:g}"
         hb = "" if hi is None else f"{'<' if hi_open else '<='} {hi:g}"
         rng = " and ".join(s for s in (lb, hb) if s) or "finite"
-        raise ParameterError(f"{owner}.{name} = {value!r}: expected a finite value {rng} {unit}".rstrip())
+        raise ParameterError(f"{owner}.{name} = {value!r}: expected a finite value {rng} {unit}".rstrip(),
+                             field=name)
 
 
 def value_range(name: str, value: float | tuple[float, float], positive: bool) -> tuple[float, float]:

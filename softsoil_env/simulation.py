@@ -88,7 +88,8 @@ class SimulationParams:
         n = round(ratio)
         if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
             raise ParameterError(f"simulation.control_dt = {self.control_dt!r} s is {ratio:.6g} physics steps of "
-                                 f"{self.physics_dt!r} s: expected a whole number of physics steps")
+                                 f"{self.physics_dt!r} s: expected a whole number of physics steps",
+                                 field="control_dt")
         return int(n)
 
 
@@ -760,10 +761,34 @@ class Simulation:
             n = round(p.settle_time / p.physics_dt)
             if n > 0:
                 s.advance(self._slots, n, p)
+            self._check_settled()
         self.storage.count[self.slot] = 0
         self._scalars[SC_ENERGY] = 0.0
         if initial_speed != 0.0:
             self.set_speed(initial_speed)
+
+    def _check_settled(self) -> None:
+        """Refuse a vehicle whose settling left physical bounds (the runtime guard's bounds).
+
+        Raises:
+            ParameterError: a body's state is not finite, faster than 100 m/s or its centre
+                more than a tire radius below the original surface after settling: the
+                soil is too stiff for ``physics_dt`` or cannot carry the vehicle.
+        """
+        st = self.storage.state[self.slot]
+        radius = self.vehicle_params.tire.radius
+        with np.errstate(invalid="ignore"):
+            speed = float(np.hypot(st[:, 2], st[:, 3]).max())
+            lowest = float(st[:, 1].min())
+        if np.isfinite(st[:, :6]).all() and speed <= 100.0 and lowest >= -radius:
+            return
+        terrains = sorted({seg.terrain.name for seg in self.course.segments})
+        raise ParameterError(
+            f"vehicle {self.vehicle_params.name!r} at {self.vehicle_params.gross_weight_klb:.4g} klb on {terrains}: "
+            f"settling for {self.params.settle_time:g} s left physical bounds (fastest body {speed:.3g} m/s, "
+            f"lowest centre {lowest:.3g} m against the tire radius {radius:g} m): the soil is too stiff for "
+            f"physics_dt = {self.params.physics_dt:g} s or cannot carry the vehicle; expected soil and weight "
+            "within the documented ranges")
 
     def _clear_memory(self) -> None:
         """Virgin soil: zero the cells the slot's last episodes wrote (``SC_DIRTY_*``), not the
