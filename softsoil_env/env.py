@@ -63,8 +63,8 @@ def _check_door(physics_dt: float, max_torque: float, speed_range: tuple[float, 
     lo, hi = PHYSICS_DT_RANGE
     if not (isinstance(physics_dt, (int, float)) and not isinstance(physics_dt, bool)
             and lo <= physics_dt <= hi):
-        raise ParameterError(f"physics_dt = {physics_dt!r}: expected {lo:g}..{hi:g} s (the accuracy study: "
-                             "coarser steps are inaccurate or unstable)")
+        raise ParameterError(f"physics_dt = {physics_dt!r}: expected {lo:g}..{hi:g} s (coarser steps are "
+                             "inaccurate or unstable: python -m softsoil_env.accuracy)")
     if max_torque > MAX_TORQUE:
         raise ParameterError(f"max_torque = {max_torque!r}: expected 0..{MAX_TORQUE:g} N m")
     if not (-MAX_INITIAL_SPEED <= speed_range[0] and speed_range[1] <= MAX_INITIAL_SPEED):
