@@ -311,8 +311,8 @@ def run_episode(env: gym.Env[Any, Any], policy: Policy, seed: int, label: str, e
         belly.append(float(info.get("belly_load_N", 0.0)))
         if terminated or truncated:
             if terminated:
-                end_reason = next((k for k in ("reached_goal", "immobilised", "pitched_over", "left_course", "out_of_bounds")
-                                   if info.get(k)), "terminated")
+                ends = ("reached_goal", "immobilised", "pitched_over", "left_course", "out_of_bounds")
+                end_reason = next((k for k in ends if info.get(k)), "terminated")
             break
     distance, duration = float(info["position_m"]), float(info["time_s"])
     energy = float(info["drive_energy_J"])

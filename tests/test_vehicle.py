@@ -524,14 +524,14 @@ def test_a_stopped_wheel_meets_the_soil_ahead() -> None:
 def test_belly_carries_a_vehicle_the_wheels_cannot() -> None:
     """Snow cannot carry the 24 klb LAV on its wheels: they sink to their axles and the hull's belly
     meets the soil; settled, the wheels and the belly together carry the weight (static equilibrium).
-    Without the hull contact the hull would pass into the soil."""
+    Without the hull contact the hull passes into the soil, and the settle is refused."""
     sim = make_sim("snow", gvw_klb=24)
     weight = sim.vehicle_params.gross_mass * G
     assert sim.belly_load > 0.2 * weight
     assert float(np.sum(sim.wheel_load) + sim.belly_load) == pytest.approx(weight, rel=0.01)
     assert np.all(sim.wheel_depth > 0.9 * sim.vehicle_params.tire.radius)
-    off = make_sim("snow", gvw_klb=24, model=ModelParams(hull_contact=False))
-    assert off.belly_load == 0.0 and off.hull[1] < sim.hull[1] - 0.05
+    with pytest.raises(ParameterError, match="left physical bounds"):
+        make_sim("snow", gvw_klb=24, model=ModelParams(hull_contact=False))
 
 
 def test_a_reset_reuses_the_vehicle_and_replays_bit_for_bit() -> None:
