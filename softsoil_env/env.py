@@ -56,6 +56,8 @@ MAX_TORQUE = 20000.0
 #: Inflation pressures [kPa] the env accepts: the range the robustness script
 #: (``python -m softsoil_env.robustness``) runs at its extremes; the presets use 100-350.
 INFLATION_KPA_RANGE = (60.0, 400.0)
+#: Course grades [deg] the env accepts, positive uphill: the range the robustness script runs at its extremes.
+GRADE_DEG_RANGE = (-15.0, 15.0)
 #: Weights the env accepts, as shares of the vehicle preset's own (16..40 klb for the 28-klb
 #: LAV, the paper's 24-32 inside): outside, a light LAV pitches over under full torque
 #: and above 100 klb its hull is pressed below the surface (``python -m softsoil_env.robustness``
@@ -175,7 +177,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     (low, high) range drawn per reset, within 16..40 for the LAV; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (60..400, default per terrain), ``max_torque`` (N m per
     unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (default 20),
-    ``physics_dt`` (s, 1e-4..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg``,
+    ``physics_dt`` (s, 1e-4..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg`` (-15..15),
     ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
     (m/s or a (low, high) range, within -30..30), the reward and termination weights of
     :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,
@@ -257,6 +259,9 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                 raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
                                      f"terrain) or {lo:g}..{hi:g} kPa")
         self._inflation = None if inflation_kpa is None else float(inflation_kpa) * 1e3
+        g_lo, g_hi = GRADE_DEG_RANGE
+        if not (isinstance(grade_deg, (int, float)) and g_lo <= grade_deg <= g_hi):
+            raise ParameterError(f"grade_deg = {grade_deg!r}: expected {g_lo:g}..{g_hi:g} deg")
         if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and control_hz > 0.0):
             raise ParameterError(f"control_hz = {control_hz!r}: expected a finite rate > 0 Hz")
         try:
@@ -268,9 +273,6 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                 raise ParameterError(f"control_hz = {control_hz!r} with physics_dt = {physics_dt!r} s: expected a "
                                      f"control period of a whole number of physics steps, 1e-5..10 s ({err})",
                                      field="control_hz") from None
-            if err.field == "grade":
-                raise ParameterError(f"grade_deg = {grade_deg!r}: expected -45..45 deg ({err})",
-                                     field="grade_deg") from None
             raise
         self.reward_params = RewardParams(progress_weight=progress_weight, slip_threshold=slip_threshold,
                                           slip_weight=slip_weight, slip_penalty=slip_penalty,

@@ -210,7 +210,7 @@ def test_nan_action_raises(env_id):
     ({"gvw_klb": 41.0}, r"gvw_klb = 41\.0: expected weights 16\.\.40 klb"),
     ({"inflation_kpa": 0.0}, r"inflation_kpa = 0\.0: expected None .* or 60\.\.400 kPa"),
     ({"control_hz": 3.0}, r"control_hz = 3\.0 with physics_dt = 0\.005 s: expected a control period of a whole"),
-    ({"grade_deg": 46.0}, r"grade_deg = 46\.0: expected -45\.\.45 deg"),
+    ({"grade_deg": 46.0}, r"grade_deg = 46\.0: expected -15\.\.15 deg"),
     ({"segment_length": (0, 0)}, r"segment_length = \(0, 0\): expected .*0 < min <= max"),
     ({"segment_length": (40.0, 15.0)}, r"segment_length = \(40\.0, 15\.0\): expected"),
     ({"mixed_terrains": "dry_sand"}, r"mixed_terrains = 'dry_sand': expected a sequence of terrain names"),
