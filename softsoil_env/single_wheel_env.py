@@ -36,6 +36,13 @@ from .simulation import (
 from .task import RewardParams, is_immobilised, reward_terms, stuck_window
 from .terrain import Course, TrackMemory
 
+#: Wheel loads [kN] the env accepts: over 800 random and bang-bang steps on dry sand, lete
+#: sand, sandy loam and clayey soil the guard never fired up to 25 kN; at 30 kN a wheel fell
+#: through dry sand. Snow and heavy clay cannot carry loads near it (refused at reset).
+LOAD_KN_RANGE = (1.0, 25.0)
+#: Inflation pressures [kPa] the env accepts (as the 8x8 env's).
+INFLATION_KPA_RANGE = (60.0, 400.0)
+
 _OBS = (("slip", -1.0, 1.0), ("sinkage", 0.0, 1.0), ("wheel_speed", -50.0, 50.0), ("tire_deflection", 0.0, 0.5),
         ("load_ratio", 0.0, 10.0), ("carriage_speed", -50.0, 50.0))
 
@@ -112,6 +119,13 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
         lo, hi = value_range("load_kn", load_kn, positive=True)
+        if not (LOAD_KN_RANGE[0] <= lo and hi <= LOAD_KN_RANGE[1]):
+            raise ParameterError(f"load_kn = {load_kn!r}: expected {LOAD_KN_RANGE[0]:g}..{LOAD_KN_RANGE[1]:g} kN "
+                                 "(above, the wheel falls through dry sand under full torque)")
+        if inflation_kpa is not None and not (isinstance(inflation_kpa, (int, float))
+                                              and INFLATION_KPA_RANGE[0] <= inflation_kpa <= INFLATION_KPA_RANGE[1]):
+            raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
+                                 f"terrain) or {INFLATION_KPA_RANGE[0]:g}..{INFLATION_KPA_RANGE[1]:g} kPa")
         for name, val in (("max_torque", max_torque), ("track_length", track_length), ("time_limit", time_limit),
                           ("wheel_mass", wheel_mass), ("wheel_spin_inertia", wheel_spin_inertia)):
             if not (math.isfinite(val) and val > 0.0):
@@ -199,6 +213,13 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                 "load_N": float(o[st.O_LOAD]), "drawbar_pull_N": float(o[st.O_DRAWBAR]),
                 "torque_Nm": float(self.extra[0, W_DRIVE]), "reached_goal": reached, "immobilised": stuck}
 
+    def _bodies(self) -> npt.NDArray[np.float64]:
+        """Carriage and wheel rows (x, y, vx, vy, angle, angular velocity) for :func:`out_of_bounds`."""
+        bodies = np.array([(b.position.x, b.position.y, b.velocity.x, b.velocity.y, b.angle, b.angular_velocity)
+                           for b in (self._carriage, self._wheel)])
+        bodies[0, 5] = 0.0  # the carriage does not rotate (infinite moment): only the wheel's rim speed counts
+        return bodies
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
         super().reset(seed=seed)
@@ -207,6 +228,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self._build(load)
         for _ in range(round(self.params.settle_time / self.params.physics_dt)):
             self._substep(0.0)
+        if out_of_bounds(self._bodies(), self.tire.radius):
+            raise ParameterError(f"load {load / 1e3:.4g} kN on {self.terrain.name!r}: the wheel's settle for "
+                                 f"{self.params.settle_time:g} s left physical bounds (its centre "
+                                 f"{self._wheel.position.y:.3g} m against the tire radius {self.tire.radius:g} m): "
+                                 "the soil cannot carry this load; expected a lighter load_kn")
         self.time = 0.0
         self.energy = 0.0
         self._history: deque[float] = deque([self._wheel.position.x],
@@ -235,10 +261,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         stuck = is_immobilised(rp, self._history, self.params.control_dt, self.time, self.out[0, st.O_DEPTH],
                                self.tire.radius)
         left = bool(self._scalars[SC_OFF_COURSE] > 0.0)
-        bodies = np.array([(b.position.x, b.position.y, b.velocity.x, b.velocity.y, b.angle, b.angular_velocity)
-                           for b in (self._carriage, self._wheel)])
-        bodies[0, 5] = 0.0  # the carriage does not rotate (infinite moment): only the wheel's rim speed counts
-        oob = bool(out_of_bounds(bodies, self.tire.radius))
+        oob = bool(out_of_bounds(self._bodies(), self.tire.radius))
         terminated = bool(reached or stuck or left or oob)
         truncated = bool(not terminated and self.time >= self.time_limit - 1e-9)
         info = self._info(terms, reached, stuck)
