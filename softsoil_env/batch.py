@@ -292,7 +292,7 @@ def task_step(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatA
         crawling = False
         if time >= task[P_STUCK_MIN_T] and k + 1 > window:
             oldest = history[e, (k - window) % (window + 1)]
-            crawling = x - oldest < task[P_STUCK_DIST]
+            crawling = abs(x - oldest) < task[P_STUCK_DIST]  # reversing is moving, not stuck
         sunk = depth / N_WHEELS > task[P_STUCK_DEPTH] * radius[e]
         flags[e, F_REACHED] = x >= course_end[e]
         flags[e, F_STUCK] = crawling or sunk

@@ -152,7 +152,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     ## Episode End
 
     * terminated, ``info["reached_goal"]``: the first axle passes the course's end;
-    * terminated, ``info["immobilised"]``: the vehicle advanced less than
+    * terminated, ``info["immobilised"]``: the vehicle moved (either way) less than
       ``stuck_distance`` in the last ``stuck_time`` s (after ``stuck_min_time`` s, 20 by
       default: on dry sand the paper's stepped torque only breaks the vehicle out of its
       static sinkage at its fourth step, 19 s into the episode), or

@@ -77,7 +77,7 @@ class RewardParams:
     energy_weight: float = 0.5
     """Penalty on drive energy per control step divided by the vehicle weight [1/m] (J/N = m)."""
     stuck_time: float = 3.0
-    """Immobilised when the vehicle advances less than ``stuck_distance`` in this time [s] ..."""
+    """Immobilised when the vehicle moves less than ``stuck_distance`` (either way) in this time [s] ..."""
     stuck_distance: float = 0.1
     """... [m] ..."""
     stuck_min_time: float = 20.0
@@ -105,7 +105,8 @@ def stuck_window(params: RewardParams, control_dt: float) -> int:
 
 def is_immobilised(params: RewardParams, positions: Sequence[float], control_dt: float, time: float,
                    depth: float, radius: float) -> bool:
-    """Stuck in the soil: too little progress over ``stuck_time``, or sunk past ``stuck_depth``.
+    """Stuck in the soil: moved less than ``stuck_distance`` either way over ``stuck_time``, or sunk
+    past ``stuck_depth``.
 
     Args:
         params: Thresholds.
@@ -118,7 +119,7 @@ def is_immobilised(params: RewardParams, positions: Sequence[float], control_dt:
     """
     w = stuck_window(params, control_dt)
     crawling = time >= params.stuck_min_time and len(positions) > w \
-        and positions[-1] - positions[-1 - w] < params.stuck_distance
+        and abs(positions[-1] - positions[-1 - w]) < params.stuck_distance  # reversing is moving, not stuck
     return bool(crawling or depth > params.stuck_depth * radius)
 
 

@@ -272,3 +272,25 @@ def test_reset_options_are_checked_as_the_constructor_arguments() -> None:
         env.reset(seed=0, options={"gvw_klb": (24.0, 500.0)})
     _, info = env.reset(seed=0, options={"initial_speed": (-30.0, 30.0), "gvw_klb": 32.0})
     assert info["gvw_klb"] == pytest.approx(32.0)
+
+
+def test_a_reversing_vehicle_is_not_immobilised() -> None:
+    """Moving backwards at 11 m/s past stuck_min_time is motion, not being stuck (it was flagged
+    immobilised: the stuck rule measured forward progress only); a vehicle at rest still is."""
+    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0", initial_speed=-11.0, stuck_min_time=0.2, stuck_time=0.2,
+                   time_limit=3.0, course_length=300.0)
+    env.reset(seed=0)
+    for _ in range(9):  # 0.45 s at 20 Hz coasting backwards, within the 10-m lead-in behind the start
+        _, _, term, _, info = env.step(np.zeros(8, np.float32))
+        assert not info["immobilised"], info["speed_mps"]
+        assert not term
+    assert info["speed_mps"] < -5.0
+    still = gym.make("SoftSoil/LAV8x8-LeanClay-v0", stuck_min_time=0.2, stuck_time=0.2, time_limit=3.0)
+    still.reset(seed=0)
+    flagged = False
+    for _ in range(40):
+        _, _, term, _, info = still.step(np.zeros(8, np.float32))
+        flagged |= bool(info["immobilised"])
+        if term:
+            break
+    assert flagged
