@@ -15,6 +15,7 @@ from gymnasium import spaces
 from . import config
 from . import soil_tire as st
 from .batch import out_of_bounds
+from .env import INFLATION_KPA_RANGE, MAX_TORQUE, PHYSICS_DT_RANGE
 from .params import G, ParameterError, value_range
 from .simulation import (
     SC_CELL,
@@ -40,8 +41,6 @@ from .terrain import Course, TrackMemory
 #: sand, sandy loam and clayey soil the guard never fired up to 25 kN; at 30 kN a wheel fell
 #: through dry sand. Snow and heavy clay cannot carry loads near it (refused at reset).
 LOAD_KN_RANGE = (1.0, 25.0)
-#: Inflation pressures [kPa] the env accepts (as the 8x8 env's).
-INFLATION_KPA_RANGE = (60.0, 400.0)
 
 _OBS = (("slip", -1.0, 1.0), ("sinkage", 0.0, 1.0), ("wheel_speed", -50.0, 50.0), ("tire_deflection", 0.0, 0.5),
         ("load_ratio", 0.0, 10.0), ("carriage_speed", -50.0, 50.0))
@@ -126,6 +125,13 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                                               and INFLATION_KPA_RANGE[0] <= inflation_kpa <= INFLATION_KPA_RANGE[1]):
             raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
                                  f"terrain) or {INFLATION_KPA_RANGE[0]:g}..{INFLATION_KPA_RANGE[1]:g} kPa")
+        if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and control_hz > 0.0):
+            raise ParameterError(f"control_hz = {control_hz!r}: expected a finite rate > 0 Hz")
+        if not (isinstance(physics_dt, (int, float)) and PHYSICS_DT_RANGE[0] <= physics_dt <= PHYSICS_DT_RANGE[1]):
+            raise ParameterError(f"physics_dt = {physics_dt!r}: expected {PHYSICS_DT_RANGE[0]:g}.."
+                                 f"{PHYSICS_DT_RANGE[1]:g} s (as the 8x8 env)")
+        if not (isinstance(max_torque, (int, float)) and max_torque <= MAX_TORQUE):
+            raise ParameterError(f"max_torque = {max_torque!r}: expected 0..{MAX_TORQUE:g} N m")
         for name, val in (("max_torque", max_torque), ("track_length", track_length), ("time_limit", time_limit),
                           ("wheel_mass", wheel_mass), ("wheel_spin_inertia", wheel_spin_inertia)):
             if not (math.isfinite(val) and val > 0.0):

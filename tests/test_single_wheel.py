@@ -211,3 +211,18 @@ def test_single_wheel_env_refuses_loads_and_soils_it_cannot_simulate() -> None:
     ok = gym.make(SINGLE_WHEEL_ID, terrain="dry_sand", load_kn=25.0)
     _, info = ok.reset(seed=0)
     assert not info["out_of_bounds"]
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"control_hz": 0}, r"control_hz = 0: expected a finite rate > 0 Hz"),
+    ({"physics_dt": 0.05}, r"physics_dt = 0\.05: expected 0\.0001\.\.0\.01 s"),
+    ({"max_torque": 1e9}, r"max_torque = 1000000000\.0: expected 0\.\.20000 N m"),
+])
+def test_single_wheel_env_bad_arguments_are_refused_with_their_names(kwargs: dict, match: str) -> None:
+    import gymnasium as gym
+
+    from softsoil_env import SINGLE_WHEEL_ID
+    from softsoil_env.params import ParameterError
+
+    with pytest.raises(ParameterError, match=match):
+        gym.make(SINGLE_WHEEL_ID, **kwargs)
