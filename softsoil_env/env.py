@@ -48,7 +48,9 @@ def model_params(model: str | Mapping[str, Any] | ModelParams | None) -> ModelPa
 
 #: The physics substep range [s] the env accepts: the accuracy study (``python -m
 #: softsoil_env.accuracy``) shows 10 ms already failing on lean clay; coarser steps pitch the vehicle over.
-PHYSICS_DT_RANGE = (1e-4, 0.01)
+PHYSICS_DT_RANGE = (1e-3, 0.01)
+#: Control rates [Hz] the env accepts: the robustness script's extremes.
+CONTROL_HZ_RANGE = (2.0, 100.0)
 #: Largest ``|initial_speed|`` [m/s] (above the LAV's top speed of 27.8 m/s).
 MAX_INITIAL_SPEED = 30.0
 #: Largest ``max_torque`` [N m] per wheel.
@@ -176,8 +178,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     40 s, so the distance in 40 s is not cut short by the course's end), ``gvw_klb`` (a weight, or a
     (low, high) range drawn per reset, within 16..40 for the LAV; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (60..400, default per terrain), ``max_torque`` (N m per
-    unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (default 20),
-    ``physics_dt`` (s, 1e-4..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg`` (-15..15),
+    unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (2..100, default 20),
+    ``physics_dt`` (s, 1e-3..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg`` (-15..15),
     ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
     (m/s or a (low, high) range, within -30..30), the reward and termination weights of
     :class:`~softsoil_env.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,
@@ -262,8 +264,9 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         g_lo, g_hi = GRADE_DEG_RANGE
         if not (isinstance(grade_deg, (int, float)) and g_lo <= grade_deg <= g_hi):
             raise ParameterError(f"grade_deg = {grade_deg!r}: expected {g_lo:g}..{g_hi:g} deg")
-        if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and control_hz > 0.0):
-            raise ParameterError(f"control_hz = {control_hz!r}: expected a finite rate > 0 Hz")
+        c_lo, c_hi = CONTROL_HZ_RANGE
+        if not (isinstance(control_hz, (int, float)) and c_lo <= control_hz <= c_hi):
+            raise ParameterError(f"control_hz = {control_hz!r}: expected {c_lo:g}..{c_hi:g} Hz")
         try:
             self.sim_params = SimulationParams(physics_dt=physics_dt, control_dt=1.0 / control_hz,
                                                settle_time=settle_time, grade=math.radians(grade_deg),

@@ -215,7 +215,7 @@ def test_single_wheel_env_refuses_loads_and_soils_it_cannot_simulate() -> None:
 
 @pytest.mark.parametrize(("kwargs", "match"), [
     ({"control_hz": 0}, r"control_hz = 0: expected a finite rate > 0 Hz"),
-    ({"physics_dt": 0.05}, r"physics_dt = 0\.05: expected 0\.0001\.\.0\.01 s"),
+    ({"physics_dt": 0.05}, r"physics_dt = 0\.05: expected 0\.001\.\.0\.01 s"),
     ({"max_torque": 1e9}, r"max_torque = 1000000000\.0: expected 0\.\.20000 N m"),
 ])
 def test_single_wheel_env_bad_arguments_are_refused_with_their_names(kwargs: dict, match: str) -> None:
