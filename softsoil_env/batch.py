@@ -39,6 +39,7 @@ from .simulation import (
     WS_RADIUS,
     SimStorage,
     Simulation,
+    out_of_bounds,
 )
 from .task import OBS_SIZE, SLIP_PENALTIES, observation_bounds, stuck_window
 from .vehicle import N_WHEELS
@@ -57,9 +58,6 @@ T_PROGRESS, T_SLIP, T_ENERGY = range(3)
 F_REACHED, F_STUCK, F_PITCHED, F_OFF_COURSE, F_OUT_OF_BOUNDS = range(5)
 #: Episode-end flags, by their ``info`` key, in column order.
 FLAG_KEYS = ("reached_goal", "immobilised", "pitched_over", "left_course", "out_of_bounds")
-#: The runtime guard's bounds (``out_of_bounds``): a body's speed [m/s] (a wheel's rim speed too),
-#: far above any reachable one (the drive fades out at the vehicle's top speed, 27.8 m/s for the LAV).
-MAX_BODY_SPEED = 100.0
 #: Per-wheel readings of ``info``, by key, in the row order of :attr:`EpisodeBatch.wheel_readings`.
 WHEEL_READINGS = ("slip", "slip_unloaded", "sinkage_m", "depth_m", "tire_deflection_m", "load_N", "drawbar_pull_N",
                   "motion_resistance_N", "torque_Nm", "tractive_efficiency")
@@ -299,28 +297,6 @@ def task_step(slots: IntArray, state: FloatArray, extra: FloatArray, out: FloatA
         flags[e, F_PITCHED] = abs(state[e, 0, 4]) > task[P_PITCH_LIMIT]
         flags[e, F_OFF_COURSE] = scalars[e, SC_OFF_COURSE] > 0.0
         flags[e, F_OUT_OF_BOUNDS] = out_of_bounds(state[e], radius[e])
-
-
-@nb.njit(cache=True)
-def out_of_bounds(bodies: FloatArray, radius: float) -> bool:
-    """The runtime guard: whether a state has left physical bounds (the episode then ends).
-
-    ``bodies``: rows of hull and wheels (x, y, vx, vy, angle, angular velocity, in the
-    course frame, the original surface at y = 0). Out of bounds: any of these not
-    finite; a body's speed, or a wheel's rim speed ``|omega| radius``, above
-    :data:`MAX_BODY_SPEED`; or a body's centre (hull CG or wheel centre) more than the
-    tire ``radius`` below the original surface.
-    """
-    for b in range(bodies.shape[0]):
-        row = bodies[b]
-        for k in range(6):
-            if not math.isfinite(row[k]):
-                return True
-        if math.hypot(row[2], row[3]) > MAX_BODY_SPEED or row[1] < -radius:
-            return True
-        if b > 0 and abs(row[5]) * radius > MAX_BODY_SPEED:
-            return True
-    return False
 
 
 @nb.njit(cache=True)

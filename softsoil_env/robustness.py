@@ -38,9 +38,10 @@ import numpy.typing as npt
 
 import softsoil_env  # noqa: F401  (registers the ids)
 from softsoil_env import config
+from softsoil_env.simulation import MAX_BODY_SPEED
 
-#: Speed bound [m/s] of any body (the LAV's road top speed is 27.8 m/s).
-MAX_SPEED = 100.0
+#: Speed bound [m/s] of any body: the runtime guard's (the LAV's road top speed is 27.8 m/s).
+MAX_SPEED = MAX_BODY_SPEED
 
 ENV_ID = "SoftSoil/LAV8x8-v0"
 ACTION_KINDS = ("random", "bang", "full", "reverse", "flip", "split")

@@ -93,6 +93,33 @@ class SimulationParams:
         return int(n)
 
 
+#: The runtime guard's bounds (``out_of_bounds``): a body's speed [m/s] (a wheel's rim speed too),
+#: far above any reachable one (the drive fades out at the vehicle's top speed, 27.8 m/s for the LAV).
+MAX_BODY_SPEED = 100.0
+
+
+@nb.njit(cache=True)
+def out_of_bounds(bodies: FloatArray, radius: float) -> bool:
+    """The runtime guard: whether a state has left physical bounds (the episode then ends).
+
+    ``bodies``: rows of hull and wheels (x, y, vx, vy, angle, angular velocity, in the
+    course frame, the original surface at y = 0). Out of bounds: any of these not
+    finite; a body's speed, or a wheel's rim speed ``|omega| radius``, above
+    :data:`MAX_BODY_SPEED`; or a body's centre (hull CG or wheel centre) more than the
+    tire ``radius`` below the original surface.
+    """
+    for b in range(bodies.shape[0]):
+        row = bodies[b]
+        for k in range(6):
+            if not math.isfinite(row[k]):
+                return True
+        if math.hypot(row[2], row[3]) > MAX_BODY_SPEED or row[1] < -radius:
+            return True
+        if b > 0 and abs(row[5]) * radius > MAX_BODY_SPEED:
+            return True
+    return False
+
+
 # Columns of SimStorage.scalars: grid origin [m] and cell size [m], engine power per wheel
 # [W], drive energy [J], off-course flag, the hull belly's geometry in the hull frame
 # (height, rear and front ends [m], width [m], damping [N s/m^3]) and its soil load [N],
@@ -771,17 +798,17 @@ class Simulation:
         """Refuse a vehicle whose settling left physical bounds (the runtime guard's bounds).
 
         Raises:
-            ParameterError: a body's state is not finite, faster than 100 m/s or its centre
-                more than a tire radius below the original surface after settling: the
-                soil is too stiff for ``physics_dt`` or cannot carry the vehicle.
+            ParameterError: the settled state is out of bounds (:func:`out_of_bounds`, the
+                runtime guard's rule): the soil is too stiff for ``physics_dt`` or cannot
+                carry the vehicle.
         """
         st = self.storage.state[self.slot]
         radius = self.vehicle_params.tire.radius
+        if not out_of_bounds(st, radius):
+            return
         with np.errstate(invalid="ignore"):
             speed = float(np.hypot(st[:, 2], st[:, 3]).max())
             lowest = float(st[:, 1].min())
-        if np.isfinite(st[:, :6]).all() and speed <= 100.0 and lowest >= -radius:
-            return
         terrains = sorted({seg.terrain.name for seg in self.course.segments})
         raise ParameterError(
             f"vehicle {self.vehicle_params.name!r} at {self.vehicle_params.gross_weight_klb:.4g} klb on {terrains}: "
