@@ -67,16 +67,34 @@ GRADE_DEG_RANGE = (-15.0, 15.0)
 GVW_SHARE_RANGE = (4.0 / 7.0, 10.0 / 7.0)
 
 
-def _check_door(physics_dt: float, max_torque: float, speed_range: tuple[float, float], initial_speed: Any,
-                segment_length: Any, mixed_terrains: Any) -> None:
-    """The constructor's range checks (each a :class:`ParameterError` naming the value and the range)."""
+def check_physics_dt(physics_dt: Any) -> None:
+    """Refuse a physics step [s] outside :data:`PHYSICS_DT_RANGE` (both envs)."""
     lo, hi = PHYSICS_DT_RANGE
     if not (isinstance(physics_dt, (int, float)) and not isinstance(physics_dt, bool)
             and lo <= physics_dt <= hi):
         raise ParameterError(f"physics_dt = {physics_dt!r}: expected {lo:g}..{hi:g} s (coarser steps are "
                              "inaccurate or unstable: python -m softsoil_env.accuracy)")
-    if max_torque > MAX_TORQUE:
+
+
+def check_max_torque(max_torque: Any) -> None:
+    """Refuse a torque scale [N m] above :data:`MAX_TORQUE` (both envs)."""
+    if not (isinstance(max_torque, (int, float)) and max_torque <= MAX_TORQUE):
         raise ParameterError(f"max_torque = {max_torque!r}: expected 0..{MAX_TORQUE:g} N m")
+
+
+def check_inflation_kpa(inflation_kpa: Any) -> None:
+    """Refuse an inflation pressure [kPa] outside :data:`INFLATION_KPA_RANGE` (``None``: the tire's own)."""
+    lo, hi = INFLATION_KPA_RANGE
+    if inflation_kpa is not None and not (isinstance(inflation_kpa, (int, float)) and lo <= inflation_kpa <= hi):
+        raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
+                             f"terrain) or {lo:g}..{hi:g} kPa")
+
+
+def _check_door(physics_dt: float, max_torque: float, speed_range: tuple[float, float], initial_speed: Any,
+                segment_length: Any, mixed_terrains: Any) -> None:
+    """The constructor's range checks (each a :class:`ParameterError` naming the value and the range)."""
+    check_physics_dt(physics_dt)
+    check_max_torque(max_torque)
     if not (-MAX_INITIAL_SPEED <= speed_range[0] and speed_range[1] <= MAX_INITIAL_SPEED):
         raise ParameterError(f"initial_speed = {initial_speed!r}: expected "
                              f"-{MAX_INITIAL_SPEED:g}..{MAX_INITIAL_SPEED:g} m/s")
@@ -254,12 +272,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self._vehicle_name = vehicle
         self._vehicle = config.load_vehicle(vehicle)  # its own weight: the mass range to check against
         self._check_weight(gvw_klb, self._gvw_range)
-        self._vehicle = config.load_vehicle(vehicle, gvw_klb=self._gvw_range[0])
-        if inflation_kpa is not None:
-            lo, hi = INFLATION_KPA_RANGE
-            if not (isinstance(inflation_kpa, (int, float)) and lo <= inflation_kpa <= hi):
-                raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
-                                     f"terrain) or {lo:g}..{hi:g} kPa")
+        self._vehicle = replace(self._vehicle, gross_mass=self._gvw_range[0] * (1000.0 * LB))  # as gvw_klb
+        check_inflation_kpa(inflation_kpa)
         self._inflation = None if inflation_kpa is None else float(inflation_kpa) * 1e3
         g_lo, g_hi = GRADE_DEG_RANGE
         if not (isinstance(grade_deg, (int, float)) and g_lo <= grade_deg <= g_hi):

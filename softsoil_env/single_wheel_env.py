@@ -15,7 +15,7 @@ from gymnasium import spaces
 from . import config
 from . import soil_tire as st
 from .batch import out_of_bounds
-from .env import INFLATION_KPA_RANGE, MAX_TORQUE, PHYSICS_DT_RANGE
+from .env import check_inflation_kpa, check_max_torque, check_physics_dt
 from .params import G, ParameterError, value_range
 from .simulation import (
     SC_CELL,
@@ -121,17 +121,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         if not (LOAD_KN_RANGE[0] <= lo and hi <= LOAD_KN_RANGE[1]):
             raise ParameterError(f"load_kn = {load_kn!r}: expected {LOAD_KN_RANGE[0]:g}..{LOAD_KN_RANGE[1]:g} kN "
                                  "(above, the wheel falls through dry sand under full torque)")
-        if inflation_kpa is not None and not (isinstance(inflation_kpa, (int, float))
-                                              and INFLATION_KPA_RANGE[0] <= inflation_kpa <= INFLATION_KPA_RANGE[1]):
-            raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
-                                 f"terrain) or {INFLATION_KPA_RANGE[0]:g}..{INFLATION_KPA_RANGE[1]:g} kPa")
+        check_inflation_kpa(inflation_kpa)
         if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and control_hz > 0.0):
             raise ParameterError(f"control_hz = {control_hz!r}: expected a finite rate > 0 Hz")
-        if not (isinstance(physics_dt, (int, float)) and PHYSICS_DT_RANGE[0] <= physics_dt <= PHYSICS_DT_RANGE[1]):
-            raise ParameterError(f"physics_dt = {physics_dt!r}: expected {PHYSICS_DT_RANGE[0]:g}.."
-                                 f"{PHYSICS_DT_RANGE[1]:g} s (as the 8x8 env)")
-        if not (isinstance(max_torque, (int, float)) and max_torque <= MAX_TORQUE):
-            raise ParameterError(f"max_torque = {max_torque!r}: expected 0..{MAX_TORQUE:g} N m")
+        check_physics_dt(physics_dt)
+        check_max_torque(max_torque)
         for name, val in (("max_torque", max_torque), ("track_length", track_length), ("time_limit", time_limit),
                           ("wheel_mass", wheel_mass), ("wheel_spin_inertia", wheel_spin_inertia)):
             if not (math.isfinite(val) and val > 0.0):
