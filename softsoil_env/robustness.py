@@ -94,8 +94,15 @@ def _actions(kind: str, rng: np.random.Generator, n: int, dim: int, step: int) -
 def _out_of_bounds(venv: Any) -> npt.NDArray[np.bool_]:
     """Per sub-env: whether its bodies' state is outside physical bounds (see the module doc)."""
     base = venv.unwrapped
-    state = base.batch.storage.state  # (n, bodies, 7): x, y, vx, vy, angle, angular velocity, ...
     radius = np.array([env.sim.vehicle_params.tire.radius for env in base.envs])
+    return states_out_of_bounds(base.batch.storage.state, radius)
+
+
+def states_out_of_bounds(state: npt.NDArray[np.float64], radius: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """Per vehicle: whether ``state`` (vehicles, bodies, 7: x, y, vx, vy, angle, angular
+    velocity, ...) is outside physical bounds (see the module doc); ``radius``: tire radius
+    per vehicle [m]. Written apart from the env's guard, to check it."""
+    radius = np.asarray(radius, dtype=np.float64)
     finite = np.isfinite(state[:, :, :6]).all(axis=(1, 2))
     speed = np.hypot(state[:, :, 2], state[:, :, 3]).max(axis=1)
     lowest = state[:, :, 1].min(axis=1)

@@ -23,7 +23,7 @@ from hypothesis import strategies as st
 import softsoil_env  # noqa: F401
 from softsoil_env import config
 from softsoil_env.params import ParameterError
-from softsoil_env.robustness import MAX_SPEED
+from softsoil_env.robustness import states_out_of_bounds
 
 FUZZ = settings(max_examples=30, deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -33,10 +33,8 @@ floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
 
 
 def _bounded(env: Any) -> bool:
-    state = env.unwrapped.sim.vehicle.state
-    radius = env.unwrapped.sim.vehicle_params.tire.radius
-    return bool(np.isfinite(state[:, :6]).all() and np.hypot(state[:, 2], state[:, 3]).max() <= MAX_SPEED
-                and state[:, 1].min() >= -radius)
+    sim = env.unwrapped.sim
+    return not states_out_of_bounds(sim.vehicle.state[None], [sim.vehicle_params.tire.radius])[0]
 
 
 def _run(env: Any, actions: np.ndarray, seed: int, options: dict[str, Any] | None = None) -> None:
