@@ -44,11 +44,13 @@ import yaml
 import softsoil_env  # noqa: F401  (registers the ids)
 from softsoil_env.config import UniqueKeyLoader
 
-DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v0"
+DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v1"
 MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.pkl", "meta.json"
 """A trained-policy directory's files: the SB3 model, its VecNormalize statistics, what made it."""
 CLEANRL_ALGO = "cleanrl_ppo"
 """``meta.json``'s ``algo`` for a policy written by :mod:`agents.ppo_cleanrl`."""
+GENERALIST_ALGO = "generalist"
+"""``meta.json``'s ``algo`` for a policy written by :mod:`agents.train_generalist` (:mod:`agents.generalist`)."""
 DEFAULT_CONTROL_HZ = 20.0
 """The env's default control rate [Hz] (``SoftSoilEnv(control_hz=...)``)."""
 POLICIES_DIR = Path(__file__).resolve().parent / "policies"

@@ -2,7 +2,7 @@
 
 ::
 
-    python -m agents.evaluate --policy stepped constant slip_control random --env SoftSoil/LAV8x8-DrySand-v0 \\
+    python -m agents.evaluate --policy stepped constant slip_control random --env SoftSoil/LAV8x8-DrySand-v1 \\
         --episodes 20 --out out/eval_sand
     python -m agents.evaluate --policy slip_control runs/ppo_dry_sand runs/ppo_dry_sand/eval/best --out DIR
     python -m agents.evaluate --policy constant:fraction=0.5 "slip_control:target_slip=0.15" --out DIR \\
@@ -104,6 +104,7 @@ from .baselines import BASELINES, Action, EnvSpec, Policy, TorqueRemap, float_pa
 from .common import (
     CLEANRL_ALGO,
     DEFAULT_ENV_ID,
+    GENERALIST_ALGO,
     META_FILE,
     MODEL_FILE,
     VECNORM_FILE,
@@ -219,10 +220,11 @@ def read_meta(folder: Path) -> dict[str, Any]:
             meta = json.load(fh)
     except (OSError, json.JSONDecodeError) as err:
         raise AgentError(f"policy {str(folder)!r}: cannot read {META_FILE} ({err})") from None
-    if not isinstance(meta, dict) or str(meta.get("algo", "")).lower() not in ("ppo", "sac", CLEANRL_ALGO):
+    if not isinstance(meta, dict) or str(meta.get("algo", "")).lower() not in ("ppo", "sac", CLEANRL_ALGO,
+                                                                                GENERALIST_ALGO):
         algo = meta.get("algo") if isinstance(meta, dict) else None
-        raise AgentError(f"policy {str(folder)!r}: {META_FILE} has algo {algo!r}: expected 'ppo', 'sac' or "
-                         f"{CLEANRL_ALGO!r}")
+        raise AgentError(f"policy {str(folder)!r}: {META_FILE} has algo {algo!r}: expected 'ppo', 'sac', "
+                         f"{CLEANRL_ALGO!r} or {GENERALIST_ALGO!r}")
     return meta
 
 
@@ -267,6 +269,8 @@ def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = 
     """
     d = Path(folder)
     meta = read_meta(d)
+    if str(meta["algo"]).lower() == GENERALIST_ALGO:  # acts for the env's own torque range and spaces
+        return _load_generalist(d, env, name or str(folder), base_spec)
     n_stack = frame_stack_of(meta)
     model_env = env if n_stack == 1 else SpacesOnly(stacked_space(env.observation_space, n_stack), env.action_space)
     policy = _load_model(d, meta, model_env, name or str(folder))
@@ -320,6 +324,18 @@ def _load_model(d: Path, meta: Mapping[str, Any], env: gym.Env[Any, Any], name: 
         normalizer.training = False
         normalizer.norm_reward = False
     return TrainedPolicy(d, name, model, normalizer)
+
+
+def _load_generalist(folder: Path, env: gym.Env[Any, Any], name: str, base_spec: EnvSpec | None) -> Policy:
+    from .generalist import AGENT_FILE, GeneralistPolicy, load_agent
+
+    spec = base_spec if base_spec is not None else EnvSpec.from_env(env)
+    net = load_agent(folder / AGENT_FILE)
+    if env.observation_space.shape != (net.spec.n_obs,) or net.spec.inflation != bool(spec.n_inflation):
+        raise SpacesMismatch(f"policy {str(folder)!r}: a generalist {'with' if net.spec.inflation else 'without'} "
+                             f"inflation control ({net.spec.n_obs} observations); the env has "
+                             f"{env.observation_space.shape} and {env.action_space.shape}")
+    return GeneralistPolicy(net, spec, name)
 
 
 def _load_cleanrl(folder: Path, env: gym.Env[Any, Any], name: str) -> Policy:

@@ -51,7 +51,7 @@ import shlex
 import signal
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -83,24 +83,24 @@ from .task_table import (
 
 #: The held-out tasks, as :data:`agents.task_table.TASKS`: soils that no shipped policy trained on (and,
 #: but for LETE sand and Rubicon sandy loam, outside the Randomised training ranges too), each also
-#: with inflation control. The presets run on ``SoftSoil/LAV8x8-v0``'s 1000-m course for its 40 s.
+#: with inflation control. The presets run on ``SoftSoil/LAV8x8-v1``'s 1000-m course for its 40 s.
 #: Heavy clay carries the LAV only light and soft (at 28 klb, or 16 klb at its default pressure,
 #: the wheels settle 0.47-0.48 m deep and the vehicle is immobilised at once): 16 klb, the env's
 #: lightest, at 60 kPa, its lowest pressure (the wheels settle 6-19 cm deep); with inflation
 #: control its range is widened to 60-350 kPa so that the held pressure is the starting one.
 HELDOUT_TASKS: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("HeavyClay 16 klb 60 kPa", "SoftSoil/LAV8x8-v0", {"terrain": "heavy_clay", "gvw_klb": 16.0,
+    ("HeavyClay 16 klb 60 kPa", "SoftSoil/LAV8x8-v1", {"terrain": "heavy_clay", "gvw_klb": 16.0,
                                                        "inflation_kpa": 60.0}),
-    ("HeavyClay 16 klb 60 kPa + inflation", "SoftSoil/LAV8x8-v0",
+    ("HeavyClay 16 klb 60 kPa + inflation", "SoftSoil/LAV8x8-v1",
      {"terrain": "heavy_clay", "gvw_klb": 16.0, "inflation_kpa": 60.0, "inflation_control": True,
       "inflation_range_kpa": (60.0, 350.0)}),
-    ("LeteSand", "SoftSoil/LAV8x8-v0", {"terrain": "lete_sand"}),
-    ("LeteSand + inflation", "SoftSoil/LAV8x8-v0", {"terrain": "lete_sand", "inflation_control": True}),
-    ("RubiconSandyLoam", "SoftSoil/LAV8x8-v0", {"terrain": "rubicon_sandy_loam"}),
-    ("RubiconSandyLoam + inflation", "SoftSoil/LAV8x8-v0", {"terrain": "rubicon_sandy_loam",
+    ("LeteSand", "SoftSoil/LAV8x8-v1", {"terrain": "lete_sand"}),
+    ("LeteSand + inflation", "SoftSoil/LAV8x8-v1", {"terrain": "lete_sand", "inflation_control": True}),
+    ("RubiconSandyLoam", "SoftSoil/LAV8x8-v1", {"terrain": "rubicon_sandy_loam"}),
+    ("RubiconSandyLoam + inflation", "SoftSoil/LAV8x8-v1", {"terrain": "rubicon_sandy_loam",
                                                             "inflation_control": True}),
-    ("Randomised held-out", "SoftSoil/LAV8x8-Randomised-v0", {"randomisation": "heldout"}),
-    ("Randomised held-out + inflation", "SoftSoil/LAV8x8-Randomised-v0", {"randomisation": "heldout",
+    ("Randomised held-out", "SoftSoil/LAV8x8-Randomised-v1", {"randomisation": "heldout"}),
+    ("Randomised held-out + inflation", "SoftSoil/LAV8x8-Randomised-v1", {"randomisation": "heldout",
                                                                           "inflation_control": True}),
 )
 #: Held-out soils left out, and why (printed under the table: never silently dropped).
@@ -121,8 +121,8 @@ ADAPTED_MARK = " (held pressure)"
 FIXED_MARK = " (fixed pressure)"
 """Appended to a policy trained with inflation control on the rows it runs with its pressures held
 (:class:`FixedPressure`): the same policy at fixed pressure, its reference."""
-COLUMNS = ("task", "held_out", *SUMMARY_COLUMNS, "rank", "vs_best_baseline", "no_go_where_best_goes", "go_episodes",
-           "na")
+COLUMNS = ("task", "held_out", *SUMMARY_COLUMNS, "rank", "normalised_score", "vs_best_baseline",
+           "no_go_where_best_goes", "go_episodes", "na")
 
 
 # --------------------------------------------------------------------------- the adapter
@@ -295,9 +295,62 @@ def ranks(rows: Sequence[Mapping[str, Any]]) -> list[int]:
     return [1 + sum(other > k for other in keys) for k in keys]
 
 
+def normalised_score(row: Mapping[str, Any], baseline_rows: Sequence[Mapping[str, Any]]) -> float:
+    """A summary row's normalised score on its task against that task's classical baselines' rows.
+
+    Defined before any number was seen: where any baseline reaches the goal in some episode (its
+    ``reached_goal_rate`` above 0), the row's success rate over the highest baseline success rate;
+    elsewhere (no baseline succeeds, as on the 1000-m courses that 40 s cannot cover) its mean
+    distance [m] over the longest baseline mean distance. 1 is the best classical baseline's level
+    on the task, above 1 better than every baseline. NaN for an n/a row, without baseline rows, or
+    where no baseline's mean distance is positive (nothing to scale by).
+    """
+    if "na" in row or not baseline_rows:
+        return math.nan
+    best_success = max(float(b["reached_goal_rate"]) for b in baseline_rows)
+    if best_success > 0.0:
+        return float(row["reached_goal_rate"]) / best_success
+    best_distance = max(float(b["distance_m_mean"]) for b in baseline_rows)
+    if not best_distance > 0.0:
+        return math.nan
+    return float(row["distance_m_mean"]) / best_distance
+
+
+#: The tasks with inflation control (the 8 of the benchmark's 16 whose env has ``inflation_control``).
+INFLATION_TASKS = frozenset(label for label, _, kwargs in ALL_TASKS if kwargs.get("inflation_control"))
+#: The groups of tasks that :func:`score_summary` aggregates over: (name, which task labels).
+SCORE_GROUPS: tuple[tuple[str, Callable[[str], bool]], ...] = (
+    ("all tasks", lambda label: True),
+    ("drive-only tasks", lambda label: label not in INFLATION_TASKS),
+    ("inflation tasks", lambda label: label in INFLATION_TASKS),
+)
+
+
+def score_summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per policy (baselines included), per group of :data:`SCORE_GROUPS`: the mean normalised score
+    over the group's tasks where the policy has a score, its worst task and that task's score, and
+    the tasks it has no score on (n/a rows). Rows run through :class:`HeldPressureAdapter` count for
+    the policy itself; ``(fixed pressure)`` rows are a policy of their own."""
+    out: list[dict[str, Any]] = []
+    names = list(dict.fromkeys(r["policy"].removesuffix(ADAPTED_MARK) for r in rows))
+    for name in names:
+        mine = [r for r in rows if r["policy"].removesuffix(ADAPTED_MARK) == name]
+        for group, member in SCORE_GROUPS:
+            part = [r for r in mine if member(r["task"])]
+            scored = [(float(r.get("normalised_score", math.nan)), r["task"]) for r in part]
+            good = [(v, t) for v, t in scored if math.isfinite(v)]
+            if not part:
+                continue
+            worst = min(good) if good else (math.nan, "")
+            out.append({"policy": name, "group": group, "tasks": len(good), "missing": len(part) - len(good),
+                        "mean": float(np.mean([v for v, _ in good])) if good else math.nan,
+                        "worst": worst[0], "worst_task": worst[1]})
+    return out
+
+
 def annotate(rows: Sequence[Mapping[str, Any]], baselines: Sequence[str] = BASELINES) -> list[dict[str, Any]]:
-    """The rows with ``held_out``, ``rank`` (within its task), ``vs_best_baseline`` and
-    ``no_go_where_best_goes`` filled in; n/a rows get no rank.
+    """The rows with ``held_out``, ``rank`` (within its task), ``normalised_score`` (:func:`normalised_score`),
+    ``vs_best_baseline`` and ``no_go_where_best_goes`` filled in; n/a rows get no rank.
 
     ``vs_best_baseline`` is ``best baseline`` on the best-ranked baseline of each task (the first
     listed among equals), and on a trained policy's row ``beats`` or ``below`` (or ``-`` without a
@@ -310,6 +363,9 @@ def annotate(rows: Sequence[Mapping[str, Any]], baselines: Sequence[str] = BASEL
         for r, rank in zip(ranked, ranks(ranked)):
             r["rank"] = rank
         base = [r for r in ranked if r["policy"] in baselines]
+        for r in out:
+            if r["task"] == task:
+                r["normalised_score"] = normalised_score(r, base)
         best = min(base, key=lambda r: r["rank"]) if base else None
         for r in ranked:
             if r is best:
@@ -331,7 +387,7 @@ def format_table(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int, co
                  interrupted: str | None = None) -> str:
     """The annotated rows (:func:`annotate`) as a Markdown table with the command that made it, the
     score's definition, the excluded soils and, per trained policy, its tally over the tasks."""
-    head = ["task", "held-out", "policy", "rank", *METRIC_HEAD, "vs best baseline"]
+    head = ["task", "held-out", "policy", "rank", "score", *METRIC_HEAD, "vs best baseline"]
     cells = []
     for r in rows:
         vs = r.get("vs_best_baseline", "")
@@ -340,14 +396,16 @@ def format_table(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int, co
         elif vs in ("beats", "below"):
             vs = f"{'**beats**' if vs == 'beats' else 'below'}; no-go where it goes: " \
                  f"{r['no_go_where_best_goes']}/{r['episodes']}"
+        score = float(r.get("normalised_score", math.nan))
         cells.append([r["task"], "**held-out**" if r["held_out"] else "", f"`{r['policy']}`",
-                      str(r.get("rank", "")), *metric_cells(r), r["na"] if "na" in r else vs])
+                      str(r.get("rank", "")), f"{score:.2f}" if math.isfinite(score) else "n/a",
+                      *metric_cells(r), r["na"] if "na" in r else vs])
     lines = [f"`{command}`: {episodes} episodes per row, seeds {seed}..{seed + episodes - 1}.", "",
              "Rank (per task): lexicographic by success rate, then go rate, then mean distance, then mean energy "
              "per metre (lower better; undefined ranks last); equal keys share a rank. `(held pressure)`: a policy "
              "trained without inflation control, seeing the observation without the pressures, its pressures held "
              "where the episode starts. `(fixed pressure)`: a policy trained with inflation control, its pressure "
-             "actions replaced by holding the starting pressure, its torques its own.", "",
+             "actions replaced by holding the starting pressure, its torques its own. " + SCORE_NOTE, "",
              *markdown_table(head, cells)]
     trained = list(dict.fromkeys(r["policy"].removesuffix(ADAPTED_MARK) for r in rows
                                  if "vs_best_baseline" in r and r["vs_best_baseline"] in ("beats", "below")))
@@ -361,6 +419,7 @@ def format_table(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int, co
                           *(f"{sum(r['no_go_where_best_goes'] > 0 for r in rs)}/{len(rs)}" for rs in (mine, held))])
         lines += ["", *markdown_table(["trained policy", "beats the best baseline: tasks", "held-out tasks",
                                        "no-go where the best baseline goes: tasks", "held-out tasks"], tally)]
+    lines += ["", *format_score_summary(score_summary(rows))]
     fixed = against_fixed_pressure(rows)
     if fixed:
         lines += ["", *fixed]
@@ -368,6 +427,31 @@ def format_table(rows: Sequence[Mapping[str, Any]], episodes: int, seed: int, co
     if interrupted:
         lines += ["", interrupted_line(interrupted)]
     return "\n".join(lines) + "\n"
+
+
+SCORE_NOTE = ("Score: the normalised score (`agents.policy_table.normalised_score`): the success rate over the "
+              "best classical baseline's where any baseline reaches the goal on the task, else the mean distance "
+              "over the longest baseline mean distance; 1 is the best baseline's level.")
+
+
+def format_score_summary(summary: Sequence[Mapping[str, Any]]) -> list[str]:
+    """:func:`score_summary`'s rows as a Markdown table: per policy, the mean and worst normalised score over
+    each group of tasks."""
+    groups = [g for g, _ in SCORE_GROUPS]
+    head = ["policy", *(f"{g}: mean / worst" for g in groups)]
+    cells = []
+    for name in dict.fromkeys(r["policy"] for r in summary):
+        row = [f"`{name}`"]
+        for g in groups:
+            r = next((x for x in summary if x["policy"] == name and x["group"] == g), None)
+            if r is None or not math.isfinite(r["mean"]):
+                row.append("n/a")
+                continue
+            cell = f"{r['mean']:.3f} / {r['worst']:.2f} ({r['worst_task']})"
+            row.append(cell + (f"; n/a on {r['missing']}" if r["missing"] else ""))
+        cells.append(row)
+    return ["Normalised score per policy (mean over the tasks; worst task in brackets):", "",
+            *markdown_table(head, cells)]
 
 
 def _build(trained: Sequence[str]) -> PolicyBuilder:

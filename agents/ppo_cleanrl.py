@@ -2,8 +2,8 @@
 
 ::
 
-    python -m agents.ppo_cleanrl --env-id SoftSoil/LAV8x8-DrySand-v0 --total-timesteps 1000000 --out runs/cleanrl
-    python -m agents.evaluate --policy runs/cleanrl --env SoftSoil/LAV8x8-DrySand-v0 --out runs/cleanrl/eval
+    python -m agents.ppo_cleanrl --env-id SoftSoil/LAV8x8-DrySand-v1 --total-timesteps 1000000 --out runs/cleanrl
+    python -m agents.evaluate --policy runs/cleanrl --env SoftSoil/LAV8x8-DrySand-v1 --out runs/cleanrl/eval
     python -m agents.ppo_cleanrl --resume --out runs/cleanrl                 # continue a stopped run
     python -m agents.ppo_cleanrl --resume --out runs/cleanrl --total-timesteps 2000000   # ... to a new total
 

@@ -5,7 +5,7 @@
     from ray.rllib.algorithms.ppo import PPOConfig
     from agents.rllib_env import register_env  # installed: softsoil_agents.rllib_env
 
-    name = register_env("SoftSoil/LAV8x8-DrySand-v0", course_length=1000.0)
+    name = register_env("SoftSoil/LAV8x8-DrySand-v1", course_length=1000.0)
     algo = (PPOConfig().environment(name, env_config={"gvw_klb": 32})
             .env_runners(num_env_runners=2).build_algo())
     print(algo.train()["env_runners"]["num_env_steps_sampled"])

@@ -1,8 +1,8 @@
 """Every baseline on every traction-limited task: ``python -m agents.task_table --out DIR``.
 
-The tasks (issue 12): the hill start on the dry-sand grade (``SoftSoil/LAV8x8-SandSlope-v0``),
-the towed sled (``SoftSoil/LAV8x8-Tow-v0``), the mixed evaluation course
-(``SoftSoil/LAV8x8-MixedEval-v0``) and the randomised soils (``SoftSoil/LAV8x8-Randomised-v0``),
+The tasks (issue 12): the hill start on the dry-sand grade (``SoftSoil/LAV8x8-SandSlope-v1``),
+the towed sled (``SoftSoil/LAV8x8-Tow-v1``), the mixed evaluation course
+(``SoftSoil/LAV8x8-MixedEval-v1``) and the randomised soils (``SoftSoil/LAV8x8-Randomised-v1``),
 each at its fixed default tire pressure and with inflation control
 (``inflation_control=True``: the torque baselines hold the starting pressure,
 ``inflation_schedule`` sets it). Each baseline runs the same unseen seeded
@@ -44,19 +44,19 @@ if TYPE_CHECKING:
 
 #: (label, env id, env kwargs) of each task.
 TASKS: tuple[tuple[str, str, dict[str, Any]], ...] = (
-    ("SandSlope", "SoftSoil/LAV8x8-SandSlope-v0", {}),
+    ("SandSlope", "SoftSoil/LAV8x8-SandSlope-v1", {}),
     # Starting at 138 kPa, the mud-sand-snow setting of TM 9-2320-364-10 (Table 2-7, front): a
     # vehicle that arrives on the sand at the manual's setting, with the emergency setting's
     # ~100 kPa below it. From dry sand's 100 kPa, the range's low end, inflation had nothing to
     # offer on the slope; from 200 kPa (this task's start at the former 5 kPa/s) the grade comes
     # before the published 0.7 kPa/s can lower the pressure (README, "Traction-limited tasks").
-    ("SandSlope + inflation", "SoftSoil/LAV8x8-SandSlope-v0", {"inflation_control": True, "inflation_kpa": 138.0}),
-    ("Tow", "SoftSoil/LAV8x8-Tow-v0", {}),
-    ("Tow + inflation", "SoftSoil/LAV8x8-Tow-v0", {"inflation_control": True}),
-    ("MixedEval", "SoftSoil/LAV8x8-MixedEval-v0", {}),
-    ("MixedEval + inflation", "SoftSoil/LAV8x8-MixedEval-v0", {"inflation_control": True}),
-    ("Randomised", "SoftSoil/LAV8x8-Randomised-v0", {}),
-    ("Randomised + inflation", "SoftSoil/LAV8x8-Randomised-v0", {"inflation_control": True}),
+    ("SandSlope + inflation", "SoftSoil/LAV8x8-SandSlope-v1", {"inflation_control": True, "inflation_kpa": 138.0}),
+    ("Tow", "SoftSoil/LAV8x8-Tow-v1", {}),
+    ("Tow + inflation", "SoftSoil/LAV8x8-Tow-v1", {"inflation_control": True}),
+    ("MixedEval", "SoftSoil/LAV8x8-MixedEval-v1", {}),
+    ("MixedEval + inflation", "SoftSoil/LAV8x8-MixedEval-v1", {"inflation_control": True}),
+    ("Randomised", "SoftSoil/LAV8x8-Randomised-v1", {}),
+    ("Randomised + inflation", "SoftSoil/LAV8x8-Randomised-v1", {"inflation_control": True}),
 )
 #: The baselines (``inflation_schedule`` only where there are inflation actions).
 BASELINES = ("stepped", "constant", "slip_control", "adaptive_slip", "inflation_schedule")

@@ -12,7 +12,7 @@ The YAML (``configs/agents/*.yaml``) is read strictly: a key given twice in a ma
 is an error (PyYAML would keep the last), and every key is used or refused. It has
 two kinds of top-level key (any other, a misspelt ``softsoil`` say, is refused):
 
-* an env id (e.g. ``SoftSoil/LAV8x8-DrySand-v0``; several blocks need ``--env``) with
+* an env id (e.g. ``SoftSoil/LAV8x8-DrySand-v1``; several blocks need ``--env``) with
   rl-zoo3's hyperparameter keys: ``n_timesteps`` (or ``--timesteps``), ``n_envs``
   (default 1), ``policy`` (default ``MlpPolicy``), ``normalize`` (default ``false``, as
   in rl-zoo3; ``true``, or a string/mapping of ``VecNormalize`` arguments among
@@ -33,7 +33,7 @@ two kinds of top-level key (any other, a misspelt ``softsoil`` say, is refused):
   therefore works with rl-zoo3, which ignores the other top-level keys and reads the
   env kwargs from the same ``env_kwargs``::
 
-      python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \\
+      python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v1 --gym-packages softsoil_env \\
           -conf configs/agents/ppo_dry_sand.yaml --seed 1
 
   (rl-zoo3's ``--env-kwargs key:value`` replaces the block's ``env_kwargs`` as a whole.)

@@ -1,8 +1,8 @@
 """Evaluate an rl-zoo3 run next to the baselines, on the same episodes as :mod:`agents.evaluate`::
 
-    python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \\
+    python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v1 --gym-packages softsoil_env \\
         -conf configs/zoo/ppo.yaml --seed 1 -f runs/zoo --num-threads 1
-    python -m agents.zoo_eval runs/zoo/ppo/SoftSoil-LAV8x8-DrySand-v0_1 --episodes 10 --out out/zoo_eval/dry_sand
+    python -m agents.zoo_eval runs/zoo/ppo/SoftSoil-LAV8x8-DrySand-v1_1 --episodes 10 --out out/zoo_eval/dry_sand
 
 ``RUN`` is an experiment folder of ``rl_zoo3.train`` (``<log folder>/<algo>/<env>_<n>``: the
 final model ``<env>.zip``, ``best_model.zip``, and ``<env>/`` with ``args.yml``,
@@ -21,7 +21,7 @@ episodes are unseen). The outputs are agents.evaluate's (``episodes.csv``,
 distance, success, go rate and end reasons), written atomically.
 
 The baselines and agents.evaluate's metrics drive the LAV8x8 envs only. On the single-wheel
-rig (``SoftSoil/SingleWheel-v0``) the policy runs beside no torque and uniform random torque
+rig (``SoftSoil/SingleWheel-v1``) the policy runs beside no torque and uniform random torque
 (no slip controller) in a plain loop: ``episodes.csv`` with policy, episode, seed, end_reason,
 duration_s, distance_m (the wheel's advance), episode_return and reached_goal, and ``zoo.md``.
 

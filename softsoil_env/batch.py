@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 import numpy.typing as npt
 
+from . import privileged as pv
 from . import soil_tire as st
 from . import task
 from .backend import SimStorage, specialised
@@ -118,6 +119,8 @@ class EpisodeBatch:
         self._tow_info = spec.tow.active
         self._slope_info = spec.slope is not None or spec.randomisation is not None
         self._layout_info = spec.layout_seed is not None or spec.fixed_course is not None
+        #: The episodes' hidden parameters for ``info`` (``privileged=True``), else ``None``.
+        self.privileged = pv.PrivilegedTable(n, spec.max_segments) if spec.privileged else None
         #: The names ``info["terrain_id"]`` indexes (:attr:`EpisodeSpec.terrain_names
         #: <softsoil_env.spec.EpisodeSpec.terrain_names>`), and each name's id (its first place).
         self.terrain_names = spec.terrain_names
@@ -162,6 +165,8 @@ class EpisodeBatch:
                                            dtype=np.int64)
         self._segment_id_table[slot, :len(self._segment_ids[slot])] = self._segment_ids[slot]
         vp = sim.vehicle_params
+        if self.privileged is not None:
+            self.privileged.begin(slot, sim.course.segments, vp.gross_mass * G, self.params.grade)
         ts = self.task
         ts.weight[slot] = vp.gross_mass * G
         ts.static_load[slot] = ts.weight[slot] / N_WHEELS
@@ -338,6 +343,10 @@ class EpisodeBatch:
             info["inflation_Pa"] = s.tire_table[sel, :, st.R_INFLATION].copy()
         if self._layout_info:  # a fixed layout: listed, the same for every slot
             info["segment_starts_m"], info["segment_terrain_ids"] = self._layout(slot)
+        if self.privileged is not None:
+            info[pv.INFO_KEY] = self.privileged.values(
+                self.all_slots if slot is None else slot, s.state, s.wheel_state, s.cell_segment, s.scalars,
+                s.tire_table[:, 0::2, st.R_INFLATION])
         info.update(zip(WHEEL_READINGS, wheel))
         info.update(zip(VEHICLE_READINGS, vehicle))
         info["excess_slip"] = vehicle[VR_EXCESS] > 0.0

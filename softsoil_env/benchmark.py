@@ -156,9 +156,9 @@ def _env_rows(env_id: str, args: argparse.Namespace, env_kwargs: dict[str, Any]
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=10.0, help="wall time per measurement [s]")
-    ap.add_argument("--env", nargs="+", default=["SoftSoil/LAV8x8-v0"],
+    ap.add_argument("--env", nargs="+", default=["SoftSoil/LAV8x8-v1"],
                     help="env id(s); several ids are measured in the same run, beside the same peer "
-                         "(e.g. --env SoftSoil/LAV8x8-SandSlope-v0 SoftSoil/LAV8x8-Tow-v0)")
+                         "(e.g. --env SoftSoil/LAV8x8-SandSlope-v1 SoftSoil/LAV8x8-Tow-v1)")
     ap.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
                     help="keyword arguments of the env, values read as YAML (e.g. model=paper stuck_min_time=10)")
     ap.add_argument("--batch", type=int, nargs="+", default=[1, 8, 64], help="batch sizes of the batched env")

@@ -35,11 +35,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ## Action Space
 
-    ``Box(-1, 1, (n,), float32)``, scaled by ``max_torque`` [N m] to the drive torque
-    of each wheel (negative brakes); with ``torque_range=(low, high)`` (torque fractions,
-    -1 <= low < high <= 1, default (-1, 1)) the actions -1 and 1 ask for ``low`` and
-    ``high`` times ``max_torque``, linear between (``(0, 1)``: drive only, no braking;
-    a policy's zero action then asks for half torque). ``action_mode="per_wheel"``: n = 8, wheel
+    ``Box(-1, 1, (n,), float32)``, the drive torque of each wheel: with
+    ``torque_range=(low, high)`` (torque fractions, -1 <= low < high <= 1, default (0, 1):
+    drive only, no braking) the actions -1 and 1 ask for ``low`` and ``high`` times
+    ``max_torque`` [N m], linear between (by default a policy's zero action asks for half
+    torque, from which PPO from scratch learns to drive; ``(-1, 1)``: the action is the torque
+    over ``max_torque``, negative brakes). ``action_mode="per_wheel"``: n = 8, wheel
     ``2 * axle + side`` (axle 0 in front, side 0 left); ``"per_axle"``: n = 4, both
     wheels of an axle; ``"shared"``: n = 1, every wheel. Out-of-range actions are
     clipped; NaN or infinite actions raise ``ValueError``. The engine's power
@@ -136,6 +137,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     otherwise has no top speed); the deflection-dependent tire losses make low pressure
     cost energy on firm soil.
 
+    ``privileged=True`` (default False) adds the episode's hidden parameters to ``info`` as
+    ``info["privileged"]``, a float64 vector in SI units: the soil constants under each wheel,
+    the weight, the grade under the first axle, the towed load and hitch and each axle's tire
+    pressure (layout: :data:`softsoil_env.privileged.NAMES`), for asymmetric critics and
+    privileged teachers; the observation does not change.
+
     ``reset(options=...)`` accepts ``gvw_klb``, ``initial_speed`` and ``soil_scatter``
     for that episode.
 
@@ -162,6 +169,10 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ## Version History
 
+    * v1: drive-only torques by default (``torque_range=(0, 1)``: -v0's actions -1..1 were
+      -1..1 of ``max_torque``, braking included, and PPO from scratch learnt to sit still on
+      them); ``privileged=True`` (the episode's hidden parameters in ``info``); this release's
+      soil-tire model. The ``-v0`` ids are refused with that message (:mod:`softsoil_env.retired`).
     * v0: initial release.
     """
 

@@ -44,7 +44,7 @@ from softsoil_env.layout import B_OMEGA, B_VX, B_VY, B_X, B_Y
 #: Speed bound [m/s] of any body: the runtime guard's (the LAV's road top speed is 27.8 m/s).
 MAX_SPEED = MAX_BODY_SPEED
 
-ENV_ID = "SoftSoil/LAV8x8-v0"
+ENV_ID = "SoftSoil/LAV8x8-v1"
 ACTION_KINDS = ("random", "bang", "full", "reverse", "flip", "split")
 
 

@@ -1,6 +1,6 @@
 """A stable-baselines3 ``VecEnv`` over the native batched environment.
 
-``SB3VecEnv("SoftSoil/LAV8x8-DrySand-v0", n_envs=8, seed=0)`` gives SB3 all the
+``SB3VecEnv("SoftSoil/LAV8x8-DrySand-v1", n_envs=8, seed=0)`` gives SB3 all the
 sub-environments of one :class:`~softsoil_env.vector_env.SoftSoilVectorEnv`, stepped
 together, with SB3's conventions: ``dones = terminated | truncated``, the sub-env
 reset in the same step, ``infos[i]["terminal_observation"]`` and

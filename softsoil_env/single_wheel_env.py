@@ -1,4 +1,4 @@
-"""``SoftSoil/SingleWheel-v0``: one driven wheel under a load carriage (a soil-bin rig)."""
+"""``SoftSoil/SingleWheel-v1``: one driven wheel under a load carriage (a soil-bin rig)."""
 
 from __future__ import annotations
 
@@ -75,10 +75,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ## Action Space
 
-    ``Box(-1, 1, (1,), float32)``: drive torque / ``max_torque`` [N m] (clipped; NaN
-    raises ``ValueError``); with ``torque_range=(low, high)`` (torque fractions, -1 <= low <
-    high <= 1, default (-1, 1)) the actions -1 and 1 ask for ``low`` and ``high`` times
-    ``max_torque``, linear between (``(0, 1)``: drive only), as on the LAV8x8 ids.
+    ``Box(-1, 1, (1,), float32)``, clipped (NaN raises ``ValueError``): with
+    ``torque_range=(low, high)`` (torque fractions, -1 <= low < high <= 1, default (0, 1): drive
+    only) the actions -1 and 1 ask for ``low`` and ``high`` times ``max_torque`` [N m], linear
+    between (``(-1, 1)``: the action is the torque over ``max_torque``, braking included), as on
+    the LAV8x8 ids.
 
     ## Observation Space
 
@@ -132,6 +133,9 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     ## Version History
 
+    * v1: drive-only torques by default (``torque_range=(0, 1)``; ``(-1, 1)`` brakes too), and
+      this release's soil-tire model; ``SoftSoil/SingleWheel-v0`` is refused with that message
+      (:mod:`softsoil_env.retired`).
     * v0: initial release.
     """
 
@@ -143,7 +147,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  time_limit: float = 40.0, slip_threshold: float = 0.2, slip_weight: float = 1.0,
                  energy_weight: float = 0.5, wheel_mass: float = 180.0, wheel_spin_inertia: float = 20.0,
                  inflation_control: bool = False, inflation_range_kpa: tuple[float, float] = CTIS_RANGE_KPA,
-                 inflation_rate_kpa_s: float = CTIS_RATE_KPA_S, torque_range: tuple[float, float] = (-1.0, 1.0),
+                 inflation_rate_kpa_s: float = CTIS_RATE_KPA_S, torque_range: tuple[float, float] = (0.0, 1.0),
                  stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 20.0,
                  stuck_depth: float = 0.9, stuck_penalty: float = 0.0, render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

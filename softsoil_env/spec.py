@@ -283,7 +283,7 @@ class EpisodeSpec:
     """The inflation actions' pressure range [Pa] (action -1 .. 1)."""
     inflation_rate: float = config.kpa_to_pa(CTIS_RATE_KPA_S)
     """The pressure's largest rate of change [Pa/s]."""
-    torque_range: tuple[float, float] = (-1.0, 1.0)
+    torque_range: tuple[float, float] = (0.0, 1.0)
     """The torques [fraction of :attr:`max_torque`] that the torque actions -1 and 1 ask for, linear
     between (:func:`torque_range`): ``(-1, 1)`` drives and brakes, ``(0, 1)`` drives only."""
 
@@ -296,6 +296,9 @@ class EpisodeSpec:
     """Soils, layout and grade drawn whole per episode from these distributions (:meth:`draw`); then
     :attr:`terrains` only stand for the course in the storage's size, :attr:`gvw_klb` and
     :attr:`segment_length` are the randomisation's and :attr:`mixed` is True."""
+
+    privileged: bool = False
+    """Add the episode's hidden parameters to ``info`` (:mod:`softsoil_env.privileged`)."""
 
     @property
     def n_torque_actions(self) -> int:
@@ -567,7 +570,7 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
               inflation_rate_kpa_s: float = CTIS_RATE_KPA_S,
               randomisation: str | Path | Randomisation | None = None,
               course: Sequence[tuple[TerrainArg, float]] | None = None,
-              torque_range: tuple[float, float] = (-1.0, 1.0)) -> EpisodeSpec:
+              torque_range: tuple[float, float] = (0.0, 1.0), privileged: bool = False) -> EpisodeSpec:
     """The checked :class:`EpisodeSpec` of the 8x8 env's keyword arguments (documented in
     :class:`~softsoil_env.env.SoftSoilEnv`).
 
@@ -595,6 +598,8 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
     """
     if action_mode not in ACTION_MODES:
         raise ParameterError(f"action_mode = {action_mode!r}: expected one of {sorted(ACTION_MODES)}")
+    if not isinstance(privileged, bool):
+        raise ParameterError(f"privileged = {privileged!r}: expected True or False")
     fixed = None if course is None else _fixed_course(course)
     if fixed is not None and randomisation is not None:
         raise ParameterError(f"course with randomisation = {str(randomisation)!r}: expected one of the two (the "
@@ -676,7 +681,7 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
         time_limit=float(time_limit), slope=slope, run_up=float(run_up) if slope else 0.0,
         slope_length=float(slope_length) if slope else 0.0, tow=tow,
         layout_seed=None if layout_seed is None or fixed is not None else int(layout_seed),
-        fixed_course=fixed_course, torque_range=t_range, **infl)
+        fixed_course=fixed_course, torque_range=t_range, privileged=privileged, **infl)
     if slope is not None and spec.run_up + spec.slope_length > spec.course_length + 1e-9:
         raise ParameterError(f"course_length = {course_length!r} m: expected at least run_up + slope_length = "
                              f"{spec.run_up + spec.slope_length:g} m (the crest on the course)"

@@ -1,4 +1,4 @@
-"""The native batched environment: ``gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=N)``.
+"""The native batched environment: ``gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=N)``.
 
 :class:`SoftSoilVectorEnv` advances all its sub-environments together: at each physics
 substep one compiled kernel call evaluates the wheels of every vehicle, and one

@@ -17,7 +17,7 @@ from agents.baselines import (
 from agents.common import AgentError, make_env
 from softsoil_env.params import G
 
-SAND = "SoftSoil/LAV8x8-DrySand-v0"
+SAND = "SoftSoil/LAV8x8-DrySand-v1"
 PEAK = 0.15
 
 

@@ -29,7 +29,7 @@ from agents.common import AgentError, gym_make_kwargs, make_env
 from softsoil_env import config
 from softsoil_env.task import OBS_SIZE
 
-SAND = "SoftSoil/LAV8x8-DrySand-v0"
+SAND = "SoftSoil/LAV8x8-DrySand-v1"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -238,7 +238,7 @@ def test_episode_metrics_add_up() -> None:
     (["--policy", "pid"], "unknown policy 'pid'"),
     (["--policy", "stepped", "--episodes", "0"], "--episodes 0"),
     (["--policy", "stepped", "stepped"], "given twice"),
-    (["--policy", "stepped", "--env", "SoftSoil/Nope-v0"], "SoftSoil/Nope-v0"),
+    (["--policy", "stepped", "--env", "SoftSoil/Nope-v1"], "SoftSoil/Nope-v1"),
     (["--policy", "stepped", "--env-kwargs", "course_length"], "KEY=VALUE"),
 ])
 def test_evaluate_bad_input_is_one_line(tmp_path: Path, argv: list[str], message: str) -> None:
@@ -623,7 +623,7 @@ def test_the_drive_only_generalists_match_their_configs_and_drive_on_any_torque_
     through TorqueRemap and on its own range as itself, and asks for the same torques on both
     (the same distance over 4 s of a randomised episode, from rest)."""
     _, cfg = _shipped_policy_and_config(name)
-    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v0"
+    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v1"
     assert cfg.env_kwargs["torque_range"] == [0.3, 1.0]
     distances = []
     for extra in ({}, {"torque_range": (0.3, 1.0)}):
@@ -647,10 +647,10 @@ def test_the_residual_inflation_generalist_is_the_schedule_corrected_and_deflate
 
     name = "ppo_generalist_residual_inflation"
     folder, cfg = _shipped_policy_and_config(name)
-    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v0" and cfg.env_kwargs["inflation_control"] is True
+    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v1" and cfg.env_kwargs["inflation_control"] is True
     assert json.loads((folder / "meta.json").read_text())["residual"] == {"base": "inflation_schedule",
                                                                           "scale": 0.5}
-    env = make_env("SoftSoil/LAV8x8-SandSlope-v0", {"inflation_control": True, "inflation_mode": "vehicle",
+    env = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"inflation_control": True, "inflation_mode": "vehicle",
                                                     "inflation_kpa": 138.0, "time_limit": 8.0})
     runs = []
     for _ in range(2):
@@ -683,13 +683,13 @@ def test_the_residual_inflation_generalist_is_the_schedule_corrected_and_deflate
 def test_the_shipped_generalist_loads_by_short_name_and_drives_randomised_soil() -> None:
     """ppo_generalist: its config.yaml is the shipped config and meta.json records its env,
     kwargs and seed; by its short name it loads as a bounded-mean PPO policy on
-    SoftSoil/LAV8x8-Randomised-v0 and drives 40 steps (2 s) with actions inside [-1, 1],
+    SoftSoil/LAV8x8-Randomised-v1 and drives 40 steps (2 s) with actions inside [-1, 1],
     the same actions on the same seed."""
     from agents.nets import TanhMeanPolicy
 
     name = "ppo_generalist"
     _, cfg = _shipped_policy_and_config(name)
-    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v0"
+    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v1"
     runs = []
     for _ in range(2):
         env = make_env(cfg.env_id, {"time_limit": 2.0})

@@ -11,8 +11,8 @@ from softsoil_env import accuracy, benchmark
 
 
 def test_rates_are_positive_and_count_resets() -> None:
-    assert benchmark.single_rate("SoftSoil/LAV8x8-v0", 0.2) > 0.0
-    assert benchmark.batched_rate("SoftSoil/LAV8x8-v0", 2, 0.2) > 0.0
+    assert benchmark.single_rate("SoftSoil/LAV8x8-v1", 0.2) > 0.0
+    assert benchmark.batched_rate("SoftSoil/LAV8x8-v1", 2, 0.2) > 0.0
 
 
 def test_worker_reports_memory(capsys: pytest.CaptureFixture[str]) -> None:

@@ -52,50 +52,50 @@ def test_a_course_on_every_lav_id(env_id: str) -> None:
 
 def test_the_randomised_id_refuses_a_course() -> None:
     with pytest.raises(ParameterError, match=r"course with randomisation = 'default': expected one of the two"):
-        gym.make("SoftSoil/LAV8x8-Randomised-v0", course=COURSE)
+        gym.make("SoftSoil/LAV8x8-Randomised-v1", course=COURSE)
 
 
 @pytest.mark.parametrize("length", [0.0, -5.0, math.inf, math.nan, True, "200"])
 def test_bad_segment_lengths_are_refused(length: Any) -> None:
     with pytest.raises(ParameterError, match=r"course\[1\] length = .*: expected a finite length > 0 m"):
-        gym.make("SoftSoil/LAV8x8-v0", course=[("dry_sand", 10.0), ("lean_clay", length)])
+        gym.make("SoftSoil/LAV8x8-v1", course=[("dry_sand", 10.0), ("lean_clay", length)])
 
 
 @pytest.mark.parametrize("course", ["dry_sand", [], [("dry_sand",)], [("dry_sand", 10.0, 5.0)], [["dry_sand"]],
                                     {"dry_sand": 10.0}])
 def test_a_course_that_is_not_pairs_is_refused(course: Any) -> None:
     with pytest.raises(ParameterError, match=r"expected a sequence of \(terrain, length in m\) pairs"):
-        gym.make("SoftSoil/LAV8x8-v0", course=course)
+        gym.make("SoftSoil/LAV8x8-v1", course=course)
 
 
 def test_bad_terrains_in_a_course_are_named() -> None:
     with pytest.raises(ParameterError, match=r"unknown terrain 'quicksand': expected one of \[.*'dry_sand'"):
-        gym.make("SoftSoil/LAV8x8-v0", course=[("quicksand", 10.0)])
+        gym.make("SoftSoil/LAV8x8-v1", course=[("quicksand", 10.0)])
     data = {**config.load_yaml("terrains", "dry_sand"), "name": "wet", "phi_deg": 20}
     with pytest.raises(ParameterError, match=r"course\[1\] terrain \(a mapping\): unknown key 'phi_deg'.*"
                                              r"expected one of \[.*'friction_angle_deg'"):
-        gym.make("SoftSoil/LAV8x8-v0", course=[("dry_sand", 10.0), (data, 10.0)])
+        gym.make("SoftSoil/LAV8x8-v1", course=[("dry_sand", 10.0), (data, 10.0)])
     other = {**config.load_yaml("terrains", "dry_sand"), "cohesion_kpa": 3.0}  # still named dry_sand
     with pytest.raises(ParameterError, match=r"course\[1\] terrain 'dry_sand': its parameters differ"):
-        gym.make("SoftSoil/LAV8x8-v0", course=[("dry_sand", 10.0), (other, 10.0)])
+        gym.make("SoftSoil/LAV8x8-v1", course=[("dry_sand", 10.0), (other, 10.0)])
 
 
 def test_course_length_against_the_total() -> None:
     """Shorter than the segments: refused; longer: the last segment goes on to it; by default the total."""
     with pytest.raises(ParameterError, match=r"course_length = 90 m: expected at least the course's total, 100 m"):
-        gym.make("SoftSoil/LAV8x8-v0", course=COURSE, course_length=90)
-    env = gym.make("SoftSoil/LAV8x8-v0", course=COURSE, course_length=150)
+        gym.make("SoftSoil/LAV8x8-v1", course=COURSE, course_length=90)
+    env = gym.make("SoftSoil/LAV8x8-v1", course=COURSE, course_length=150)
     env.reset(seed=0)
     assert _layout(env)[1] == [60.0, 150.0] and env.unwrapped.sim.course.end == 150.0
     with pytest.raises(ParameterError, match=r"course_length = 40.0 m: expected at least run_up \+ slope_length = "
                                              r"60 m \(the crest on the course\) \(the course's segments set it"):
-        gym.make("SoftSoil/LAV8x8-SandSlope-v0", course=[("dry_sand", 40.0)])  # the crest at 60 m is past it
+        gym.make("SoftSoil/LAV8x8-SandSlope-v1", course=[("dry_sand", 40.0)])  # the crest at 60 m is past it
 
 
 def test_the_episode_ends_at_the_course_end_on_the_last_segment() -> None:
     """Full torque over 8 m of dry sand and 8 m of lean clay: the first axle crosses onto the clay
     (terrain_id 0 -> 1) and the episode terminates with reached_goal past 16 m."""
-    env = gym.make("SoftSoil/LAV8x8-v0", course=[("dry_sand", 8.0), ("lean_clay", 8.0)], stuck_min_time=40.0)
+    env = gym.make("SoftSoil/LAV8x8-v1", course=[("dry_sand", 8.0), ("lean_clay", 8.0)], stuck_min_time=40.0)
     _, info = env.reset(seed=0)
     seen = [int(info["terrain_id"])]
     for _ in range(800):
@@ -112,14 +112,14 @@ def test_a_course_is_the_same_every_episode_and_batched_equals_single() -> None:
     """A terrain that appears twice is one soil (one scatter draw); the batch's slot 1 is the single
     env seeded s + 1, bit for bit."""
     course = [("dry_sand", 30.0), ("lean_clay", 30.0), ("dry_sand", 40.0)]
-    env = gym.make("SoftSoil/LAV8x8-v0", course=course, soil_scatter=0.1)
+    env = gym.make("SoftSoil/LAV8x8-v1", course=course, soil_scatter=0.1)
     env.reset(seed=5)
     segs = env.unwrapped.sim.course.segments
     assert segs[0].terrain == segs[2].terrain and segs[0].terrain != config.load_terrain("dry_sand")
     first = _layout(env)
     env.reset()
     assert _layout(env) == first
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=2, course=course, soil_scatter=0.1)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=2, course=course, soil_scatter=0.1)
     vobs, _ = venv.reset(seed=4)
     obs, _ = env.reset(seed=5)
     assert np.array_equal(vobs[1], obs)
@@ -134,17 +134,17 @@ def test_a_course_is_the_same_every_episode_and_batched_equals_single() -> None:
 
 def test_terrain_as_a_mapping_or_a_path_on_the_envs(tmp_path: Path) -> None:
     data = {**config.load_yaml("terrains", "lean_clay"), "name": "my_clay"}
-    env = gym.make("SoftSoil/LAV8x8-v0", terrain=data)
+    env = gym.make("SoftSoil/LAV8x8-v1", terrain=data)
     env.reset(seed=0)
     assert env.unwrapped.terrain_names == ("my_clay",)
     path = tmp_path / "my_clay.yaml"
     path.write_text("\n".join(f"{k}: {v!r}" if isinstance(v, str) else f"{k}: {v}" for k, v in data.items()))
-    env = gym.make("SoftSoil/LAV8x8-Mixed-v0", mixed_terrains=["dry_sand", str(path)])
+    env = gym.make("SoftSoil/LAV8x8-Mixed-v1", mixed_terrains=["dry_sand", str(path)])
     assert env.unwrapped.terrain_names == ("dry_sand", "my_clay")
     rig = gym.make(softsoil_env.SINGLE_WHEEL_ID, terrain=data)
     assert rig.unwrapped.terrain.name == "my_clay"
     with pytest.raises(ParameterError, match=r"terrain \(a mapping\): unknown key 'k_phi'"):
-        gym.make("SoftSoil/LAV8x8-v0", terrain={**data, "k_phi": 1.0})
+        gym.make("SoftSoil/LAV8x8-v1", terrain={**data, "k_phi": 1.0})
 
 
 def test_readme_worked_example(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,

@@ -31,4 +31,4 @@ def test_docs_build_without_warnings_and_show_every_id(tmp_path: Path) -> None:
         assert (out / f"{page}.html").is_file(), page
     reference = (out / "configuration.html").read_text(encoding="utf-8")
     assert "slip_weight" in reference and "k_phi_kn" in reference  # make_spec's arguments, the terrain keys
-    assert "SoftSoil/LAV8x8-DrySand-v0" in (out / "tutorials.html").read_text(encoding="utf-8")
+    assert "SoftSoil/LAV8x8-DrySand-v1" in (out / "tutorials.html").read_text(encoding="utf-8")

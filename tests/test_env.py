@@ -37,8 +37,8 @@ def test_sb3_check_env(env_id):
 
 
 def test_make_in_fresh_process_by_module_prefix():
-    """``gym.make("softsoil_env:SoftSoil/LAV8x8-v0")`` works where the package was never imported."""
-    code = ("import gymnasium as gym; e = gym.make('softsoil_env:SoftSoil/LAV8x8-v0'); "
+    """``gym.make("softsoil_env:SoftSoil/LAV8x8-v1")`` works where the package was never imported."""
+    code = ("import gymnasium as gym; e = gym.make('softsoil_env:SoftSoil/LAV8x8-v1'); "
             "o, _ = e.reset(seed=0); print(o.shape)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "(43,)"
@@ -62,7 +62,7 @@ def _rollout(env_id, seed, steps, **kw):
     return np.array(rows), np.array(rewards), infos
 
 
-@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-v0", "SoftSoil/LAV8x8-Mixed-v0", softsoil_env.SINGLE_WHEEL_ID])
+@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-v1", "SoftSoil/LAV8x8-Mixed-v1", softsoil_env.SINGLE_WHEEL_ID])
 def test_same_seed_same_episode_bit_for_bit(env_id):
     """Same seed, same episode: observations and rewards identical to the bit; another seed differs."""
     kw = {"gvw_klb": (24.0, 32.0), "initial_speed": (0.0, 3.0)} if env_id != softsoil_env.SINGLE_WHEEL_ID else {}
@@ -90,7 +90,7 @@ def test_reward_is_sum_of_info_terms(env_id):
             break
 
 
-@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-DrySand-v0", "SoftSoil/LAV8x8-Mixed-v0"])
+@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-DrySand-v1", "SoftSoil/LAV8x8-Mixed-v1"])
 def test_no_observation_element_stays_constant(env_id):
     """Every observation element changes over a random rollout (nothing is dead or mis-wired)."""
     obs, _, _ = _rollout(env_id, 1, 150, initial_speed=2.0)
@@ -100,8 +100,8 @@ def test_no_observation_element_stays_constant(env_id):
 
 def test_observation_within_bounds_and_finite():
     """Observations stay finite and inside the declared Box over a hard random rollout."""
-    obs, _, _ = _rollout("SoftSoil/LAV8x8-LeanClay-v0", 5, 100, initial_speed=5.0, max_torque=6000.0)
-    env = gym.make("SoftSoil/LAV8x8-v0")
+    obs, _, _ = _rollout("SoftSoil/LAV8x8-LeanClay-v1", 5, 100, initial_speed=5.0, max_torque=6000.0)
+    env = gym.make("SoftSoil/LAV8x8-v1")
     assert np.all(np.isfinite(obs))
     assert np.all(obs >= env.observation_space.low) and np.all(obs <= env.observation_space.high)
 
@@ -116,7 +116,7 @@ def _run(env, action, steps):
 
 def test_terminates_on_reaching_the_course_end():
     """Full torque on a 15 m course: terminated with reached_goal, not truncated."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", course_length=15.0)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", course_length=15.0)
     env.reset(seed=0)
     term, trunc, info = _run(env, np.ones(8, np.float32), 800)
     assert term and not trunc and info["reached_goal"] and info["position_m"] >= 15.0
@@ -124,7 +124,7 @@ def test_terminates_on_reaching_the_course_end():
 
 def test_terminates_when_immobilised():
     """No torque: after stuck_min_time the vehicle has not moved: terminated with immobilised."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0")
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1")
     env.reset(seed=0)
     term, trunc, info = _run(env, np.zeros(8, np.float32), 800)
     assert term and not trunc and info["immobilised"] and not info["reached_goal"]
@@ -133,7 +133,7 @@ def test_terminates_when_immobilised():
 
 def test_terminates_when_sunk_high_centred():
     """On heavy clay (WES, 40 % moisture) the LAV sinks past stuck_depth of its radius: immobilised."""
-    env = gym.make("SoftSoil/LAV8x8-v0", terrain="heavy_clay", settle_time=0.5)
+    env = gym.make("SoftSoil/LAV8x8-v1", terrain="heavy_clay", settle_time=0.5)
     env.reset(seed=0)
     term, _, info = _run(env, np.ones(8, np.float32), 200)
     assert term and info["immobilised"] and np.mean(info["depth_m"]) > 0.9 * 0.483
@@ -141,7 +141,7 @@ def test_terminates_when_sunk_high_centred():
 
 def test_terminates_when_pitched_over():
     """A pitch limit below the squat of a full-torque launch fires pitched_over."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", pitch_limit_deg=0.3)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", pitch_limit_deg=0.3)
     env.reset(seed=0)
     term, _trunc, info = _run(env, np.ones(8, np.float32), 200)
     assert term and info["pitched_over"] and abs(info["pitch_rad"]) > math.radians(0.3)
@@ -149,7 +149,7 @@ def test_terminates_when_pitched_over():
 
 def test_truncates_only_at_the_time_limit():
     """A moderate constant torque for 2 s of a 2-s limit: truncated (not terminated) at exactly 40 steps."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", time_limit=2.0, stuck_min_time=10.0)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", time_limit=2.0, stuck_min_time=10.0)
     env.reset(seed=0)
     for k in range(40):
         _, _, term, trunc, _info = env.step(np.full(8, 0.5, np.float32))
@@ -160,7 +160,7 @@ def test_truncates_only_at_the_time_limit():
 @pytest.mark.parametrize("mode,n", [("per_wheel", 8), ("per_axle", 4), ("shared", 1)])
 def test_action_modes(mode, n):
     """action_mode sets the action size; per-axle and shared torques reach the right wheels."""
-    env = gym.make("SoftSoil/LAV8x8-v0", action_mode=mode)
+    env = gym.make("SoftSoil/LAV8x8-v1", action_mode=mode)
     assert env.action_space.shape == (n,)
     env.reset(seed=0)
     a = np.linspace(0.1, 0.8, n).astype(np.float32)
@@ -172,13 +172,13 @@ def test_action_modes(mode, n):
 
 def test_out_of_range_action_is_clipped():
     """Actions beyond [-1, 1] are clipped to the torque limit."""
-    env = gym.make("SoftSoil/LAV8x8-v0")
+    env = gym.make("SoftSoil/LAV8x8-v1")
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.full(8, 5.0, np.float32))
     np.testing.assert_allclose(info["torque_Nm"], 3000.0)
 
 
-@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-v0", softsoil_env.SINGLE_WHEEL_ID])
+@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-v1", softsoil_env.SINGLE_WHEEL_ID])
 def test_nan_action_raises(env_id):
     """A NaN action is a clear ValueError, never a silent NaN state."""
     env = gym.make(env_id)
@@ -193,7 +193,7 @@ def test_subproc_vec_env_over_string_id():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("softsoil_env:SoftSoil/LAV8x8-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    venv = make_vec_env("softsoil_env:SoftSoil/LAV8x8-v1", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
     obs = venv.reset()
     assert obs.shape == (2, 43)
     obs, rew, _done, _ = venv.step(np.zeros((2, 8), np.float32))
@@ -205,7 +205,7 @@ def test_rgb_array_render_and_record_video(tmp_path):
     """rgb_array frames are images; Gymnasium's RecordVideo writes a video of an episode."""
     from gymnasium.wrappers import RecordVideo
 
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", render_mode="rgb_array", time_limit=1.0)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", render_mode="rgb_array", time_limit=1.0)
     env = RecordVideo(env, str(tmp_path), episode_trigger=lambda e: True, disable_logger=True)
     env.reset(seed=0)
     frame = env.render()
@@ -221,8 +221,8 @@ def test_rgb_array_render_and_record_video(tmp_path):
 
 def test_rendering_costs_no_physics():
     """Rendering reads the state only: an episode with rgb_array frames equals one without, bit for bit."""
-    a, _, _ = _rollout("SoftSoil/LAV8x8-v0", 2, 20)
-    env = gym.make("SoftSoil/LAV8x8-v0", render_mode="rgb_array")
+    a, _, _ = _rollout("SoftSoil/LAV8x8-v1", 2, 20)
+    env = gym.make("SoftSoil/LAV8x8-v1", render_mode="rgb_array")
     env.action_space.seed(2)
     obs, _ = env.reset(seed=2)
     rows = [obs]
@@ -236,7 +236,7 @@ def test_rendering_costs_no_physics():
 def test_reversing_past_the_lead_in_ends_the_episode():
     """Reversing more than the course's 10 m lead-in past the start would put the rear wheels on
     clamped soil-memory cells (every axle a first pass): the episode ends, with left_course."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", initial_speed=-10.0)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", initial_speed=-10.0)
     env.reset(seed=0)
     term, _, info = _run(env, np.zeros(8, np.float32), 200)
     assert term and info["left_course"] and not info["immobilised"]
@@ -257,12 +257,12 @@ def test_dt_and_the_effective_configuration_are_exposed() -> None:
     with its default filled in, the given ones as given."""
     from softsoil_env.single_wheel_env import SingleWheelEnv
 
-    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0", control_hz=50.0, physics_dt=0.004)
+    env = gym.make("SoftSoil/LAV8x8-LeanClay-v1", control_hz=50.0, physics_dt=0.004)
     assert env.unwrapped.dt == pytest.approx(0.02)
     cfg = env.unwrapped.config
     assert cfg["terrain"] == "lean_clay" and cfg["control_hz"] == 50.0 and cfg["gvw_klb"] == 28.0
     assert cfg["inflation_control"] is False and "render_mode" in cfg
     assert SoftSoilEnv(**{k: v for k, v in cfg.items()}).config == cfg  # it rebuilds the same env
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=2, vectorization_mode="vector_entry_point", control_hz=10.0)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=2, vectorization_mode="vector_entry_point", control_hz=10.0)
     assert venv.unwrapped.dt == pytest.approx(0.1)
     assert SingleWheelEnv(control_hz=25.0).dt == pytest.approx(0.04)

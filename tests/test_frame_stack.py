@@ -20,7 +20,7 @@ from agents.residual import ResidualPolicy
 from agents.train import train
 from agents.train_config import MAX_FRAME_STACK, algo_kwargs, config_from_dict
 
-ENV = "SoftSoil/LAV8x8-DrySand-v0"
+ENV = "SoftSoil/LAV8x8-DrySand-v1"
 SHORT = {"time_limit": 2.0}
 
 

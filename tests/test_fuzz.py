@@ -67,7 +67,7 @@ ARGS = {
 def test_constructor_arguments_run_bounded_or_are_refused_naming_the_argument(name: str, data: Any) -> None:
     value = data.draw(ARGS[name])
     try:
-        env = gym.make("SoftSoil/LAV8x8-v0", **{name: value, "time_limit": 0.5} if name != "time_limit"
+        env = gym.make("SoftSoil/LAV8x8-v1", **{name: value, "time_limit": 0.5} if name != "time_limit"
                        else {name: value})
     except ParameterError as err:
         assert name in str(err), (name, value, str(err))
@@ -82,7 +82,7 @@ def test_constructor_arguments_run_bounded_or_are_refused_naming_the_argument(na
        scatter=st.one_of(floats, st.floats(0.0, 0.5)))
 def test_reset_options_run_bounded_or_are_refused(gvw: float, v0: float, scatter: float) -> None:
     for key, val in (("gvw_klb", gvw), ("initial_speed", v0), ("soil_scatter", scatter)):
-        env = gym.make("SoftSoil/LAV8x8-v0", time_limit=0.3)
+        env = gym.make("SoftSoil/LAV8x8-v1", time_limit=0.3)
         try:
             _run(env, np.zeros((3, 8), np.float32), seed=1, options={key: val})
         except ParameterError as err:
@@ -93,7 +93,7 @@ def test_reset_options_run_bounded_or_are_refused(gvw: float, v0: float, scatter
 @FUZZ
 @given(actions=st.lists(st.lists(floats, min_size=8, max_size=8), min_size=1, max_size=8))
 def test_any_action_runs_bounded_or_is_refused(actions: list[list[float]]) -> None:
-    env = gym.make("SoftSoil/LAV8x8-v0", time_limit=0.5)
+    env = gym.make("SoftSoil/LAV8x8-v1", time_limit=0.5)
     env.reset(seed=2)
     with np.errstate(over="ignore"):
         batch = np.asarray(actions, np.float64).astype(np.float32)
@@ -131,7 +131,7 @@ def test_terrain_yaml_values_load_or_are_refused_naming_file_and_key(tmp_path: P
     except ParameterError as err:
         assert key in str(err) and path.name in str(err), str(err)
         return
-    env = gym.make("SoftSoil/LAV8x8-v0", terrain=terrain, time_limit=0.3)
+    env = gym.make("SoftSoil/LAV8x8-v1", terrain=terrain, time_limit=0.3)
     try:
         _run(env, np.ones((3, 8), np.float32), seed=3)
     except ParameterError as err:  # a soil the vehicle cannot be settled on is refused at reset

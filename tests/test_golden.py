@@ -33,20 +33,20 @@ GOLDEN = Path(__file__).with_name("golden_hashes.json")
 #: a grade, a fixed pressure, other control and physics steps).
 CASES: list[tuple[str, str, dict[str, Any]]] = [
     *[(env_id, env_id, {}) for env_id in ENV_IDS],
-    ("per_axle_ranges", "SoftSoil/LAV8x8-DrySand-v0",
+    ("per_axle_ranges", "SoftSoil/LAV8x8-DrySand-v1",
      {"action_mode": "per_axle", "gvw_klb": (20.0, 36.0), "initial_speed": (0.0, 4.0), "soil_scatter": 0.1}),
-    ("shared_paper_grade", "SoftSoil/LAV8x8-LeanClay-v0",
+    ("shared_paper_grade", "SoftSoil/LAV8x8-LeanClay-v1",
      {"action_mode": "shared", "model": "paper", "grade_deg": 5.0, "inflation_kpa": 250.0}),
-    ("mixed_fast_control", "SoftSoil/LAV8x8-Mixed-v0",
+    ("mixed_fast_control", "SoftSoil/LAV8x8-Mixed-v1",
      {"control_hz": 50.0, "physics_dt": 0.004, "slip_penalty": "any", "stuck_min_time": 2.0}),
-    ("max_penalty_reverse", "SoftSoil/LAV8x8-v0", {"slip_penalty": "max", "initial_speed": -2.0}),
+    ("max_penalty_reverse", "SoftSoil/LAV8x8-v1", {"slip_penalty": "max", "initial_speed": -2.0}),
 ]
 SINGLE_WHEEL_CASES: list[tuple[str, dict[str, Any]]] = [
     ("single_wheel", {}),
     ("single_wheel_clay", {"terrain": "lean_clay", "load_kn": (10.0, 20.0)}),
 ]
 #: A batch large enough to be split among threads (batch.PARALLEL_MIN_SLOTS).
-THREADED = ("SoftSoil/LAV8x8-Mixed-v0", {"gvw_klb": (24.0, 32.0)}, 10)
+THREADED = ("SoftSoil/LAV8x8-Mixed-v1", {"gvw_klb": (24.0, 32.0)}, 10)
 STEPS = 60  # control steps per episode (3 s at 20 Hz)
 EPISODES = 2
 VEC_ENVS = 3

@@ -38,9 +38,9 @@ def _steps_to_end(env: gym.Env, limit: int) -> tuple[int, bool, bool, dict]:
 @pytest.mark.parametrize(("hz", "limit_s", "steps"), [(100.0, 40.0, 4000), (40.0, 40.0, 1600), (20.0, 5.0, 100)])
 def test_registered_ids_truncate_at_the_env_time_limit(hz: float, limit_s: float, steps: int) -> None:
     """No registry step limit: an episode is truncated at time_limit s of env time, whatever control_hz."""
-    assert gym.spec("SoftSoil/LAV8x8-DrySand-v0").max_episode_steps is None
+    assert gym.spec("SoftSoil/LAV8x8-DrySand-v1").max_episode_steps is None
     kw = {} if limit_s == 40.0 else {"time_limit": limit_s}
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", control_hz=hz, **kw, **IDLE)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", control_hz=hz, **kw, **IDLE)
     env.reset(seed=0)
     k, term, trunc, info = _steps_to_end(env, steps + 10)
     assert (k, term, trunc) == (steps, False, True)
@@ -55,7 +55,7 @@ def test_every_id_has_no_step_limit() -> None:
 @pytest.mark.parametrize(("hz", "limit_s", "steps"), [(40.0, 40.0, 1600), (100.0, 5.0, 500)])
 def test_vector_env_truncates_at_the_env_time_limit(hz: float, limit_s: float, steps: int) -> None:
     kw = {} if limit_s == 40.0 else {"time_limit": limit_s}
-    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v0", num_envs=2, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=2, vectorization_mode="vector_entry_point",
                         control_hz=hz, **kw, **IDLE)
     venv.reset(seed=0)
     zero = np.zeros((2, 8), np.float32)
@@ -101,7 +101,7 @@ def _strip_wall_time(infos: list[dict]) -> list[dict]:
 
 
 def test_single_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", time_limit=1.0)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", time_limit=1.0)
     env.reset(seed=3)
     rng = np.random.default_rng(0)
     for _ in range(7):
@@ -122,7 +122,7 @@ def test_single_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
 
 
 def test_single_env_pickles_before_reset_and_keeps_its_arguments() -> None:
-    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0", control_hz=40.0, gvw_klb=(24.0, 32.0))
+    env = gym.make("SoftSoil/LAV8x8-LeanClay-v1", control_hz=40.0, gvw_klb=(24.0, 32.0))
     for c in _copies(env):
         assert c.unwrapped.sim_params == env.unwrapped.sim_params
         assert _same(c.reset(seed=1), env.reset(seed=1))
@@ -130,7 +130,7 @@ def test_single_env_pickles_before_reset_and_keeps_its_arguments() -> None:
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
 def test_vector_env_pickle_and_deepcopy_resume_bit_for_bit(mode: AutoresetMode) -> None:
-    venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v0", num_envs=3, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v1", num_envs=3, vectorization_mode="vector_entry_point",
                         autoreset_mode=mode, time_limit=1.0)
     venv.reset(seed=5)
     rng = np.random.default_rng(1)
@@ -151,7 +151,7 @@ def test_vector_env_pickle_and_deepcopy_resume_bit_for_bit(mode: AutoresetMode) 
 def test_sb3_vec_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
     from softsoil_env.sb3 import SB3VecEnv
 
-    venv = SB3VecEnv("SoftSoil/LAV8x8-DrySand-v0", n_envs=3, seed=0, time_limit=1.0)
+    venv = SB3VecEnv("SoftSoil/LAV8x8-DrySand-v1", n_envs=3, seed=0, time_limit=1.0)
     venv.reset()
     rng = np.random.default_rng(2)
     for _ in range(12):
@@ -196,7 +196,7 @@ def test_guard_ends_a_runaway_episode(row: int | slice, col: int, value: float) 
 
     (One wheel alone at 1e3 m/s is not enough: its groove joint shares the momentum with the
     hull within the step, and the vehicle ends at a reachable speed.)"""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0")
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1")
     env.reset(seed=0)
     for _ in range(3):
         _, _, term, _, info = env.step(np.full(8, 0.5, np.float32))
@@ -210,7 +210,7 @@ def test_guard_ends_a_runaway_episode(row: int | slice, col: int, value: float) 
 
 
 def test_guard_in_the_vector_env() -> None:
-    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=3, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     vehicle = venv.unwrapped.sims[1].vehicle
     state = vehicle.read_state().copy()
@@ -246,7 +246,7 @@ def test_guard_never_fires_in_normal_episodes(env_id: str) -> None:
 
 
 
-@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-LeanClay-v0", "SoftSoil/LAV8x8-Mixed-v0"])
+@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-LeanClay-v1", "SoftSoil/LAV8x8-Mixed-v1"])
 def test_guard_never_fires_at_the_edges_of_the_valid_ranges(env_id: str) -> None:
     """The coarsest physics step, the largest torque and start speed, light and heavy vehicles."""
     env = gym.make(env_id, physics_dt=0.01, max_torque=20000.0, initial_speed=(-30.0, 30.0), gvw_klb=(16.0, 40.0),
@@ -265,7 +265,7 @@ def test_guard_never_fires_at_the_edges_of_the_valid_ranges(env_id: str) -> None
 
 def test_reset_options_are_checked_as_the_constructor_arguments() -> None:
     """(The constructor's refusals: tests/test_spec.py::test_bad_constructor_arguments_raise_clear_errors.)"""
-    env = gym.make("SoftSoil/LAV8x8-v0")
+    env = gym.make("SoftSoil/LAV8x8-v1")
     with pytest.raises(ParameterError, match=r"initial_speed = 50\.0: expected -30\.\.30 m/s"):
         env.reset(seed=0, options={"initial_speed": 50.0})
     with pytest.raises(ParameterError, match=r"gvw_klb = \(24\.0, 500\.0\): expected .* klb"):
@@ -277,7 +277,7 @@ def test_reset_options_are_checked_as_the_constructor_arguments() -> None:
 def test_a_reversing_vehicle_is_not_immobilised() -> None:
     """Moving backwards at 11 m/s past stuck_min_time is motion, not being stuck (it was flagged
     immobilised: the stuck rule measured forward progress only); a vehicle at rest still is."""
-    env = gym.make("SoftSoil/LAV8x8-LeanClay-v0", initial_speed=-11.0, stuck_min_time=0.2, stuck_time=0.2,
+    env = gym.make("SoftSoil/LAV8x8-LeanClay-v1", initial_speed=-11.0, stuck_min_time=0.2, stuck_time=0.2,
                    time_limit=3.0, course_length=300.0)
     env.reset(seed=0)
     for _ in range(9):  # 0.45 s at 20 Hz coasting backwards, within the 10-m lead-in behind the start
@@ -285,7 +285,7 @@ def test_a_reversing_vehicle_is_not_immobilised() -> None:
         assert not info["immobilised"], info["speed_mps"]
         assert not term
     assert info["speed_mps"] < -5.0
-    still = gym.make("SoftSoil/LAV8x8-LeanClay-v0", stuck_min_time=0.2, stuck_time=0.2, time_limit=3.0)
+    still = gym.make("SoftSoil/LAV8x8-LeanClay-v1", stuck_min_time=0.2, stuck_time=0.2, time_limit=3.0)
     still.reset(seed=0)
     flagged = False
     for _ in range(40):

@@ -100,7 +100,7 @@ def test_inflation_control_is_bit_for_bit_in_the_batch() -> None:
 
     rng = np.random.default_rng(3)
     acts = rng.uniform(-1, 1, (40, 3, 12)).astype(np.float32)
-    assert_batch_replays_single("SoftSoil/LAV8x8-Mixed-v0", {"inflation_control": True}, acts, seed=10)
+    assert_batch_replays_single("SoftSoil/LAV8x8-Mixed-v1", {"inflation_control": True}, acts, seed=10)
 
 
 @pytest.mark.parametrize(("kwargs", "needle"), [
@@ -136,7 +136,7 @@ def _episode(env_id: str, policy: str, seed: int, **kwargs: Any) -> tuple[dict, 
 
 def test_torque_baselines_hold_the_starting_pressure() -> None:
     """On an env with inflation control, a torque baseline keeps the pressure it starts with."""
-    _, pressures = _episode("SoftSoil/LAV8x8-LeanClay-v0", "slip_control", 0)
+    _, pressures = _episode("SoftSoil/LAV8x8-LeanClay-v1", "slip_control", 0)
     assert np.all(np.array(pressures) == 350e3)
 
 
@@ -146,8 +146,8 @@ def test_the_inflation_schedule_beats_the_fixed_default_pressure_on_the_evaluati
     at the fixed default pressure: it inflates on firm soil, where the low pressure's speed limit holds
     the vehicle back. The pressure moves by at most 0.7 kPa/s x 40 s = 28 kPa in the episode."""
     for seed in (0, 1):
-        held, _ = _episode("SoftSoil/LAV8x8-MixedEval-v0", "slip_control", seed)
-        sched, pressures = _episode("SoftSoil/LAV8x8-MixedEval-v0", "inflation_schedule", seed)
+        held, _ = _episode("SoftSoil/LAV8x8-MixedEval-v1", "slip_control", seed)
+        sched, pressures = _episode("SoftSoil/LAV8x8-MixedEval-v1", "inflation_schedule", seed)
         assert float(sched["position_m"]) > 1.1 * float(held["position_m"])
         p = np.array(pressures)
         assert 110e3 < p.max() <= 100e3 + 0.7e3 * float(sched["time_s"]) + 1e-6
@@ -158,10 +158,10 @@ def test_with_a_faster_ctis_the_schedule_goes_farther_still() -> None:
     be faster; the default until 2026-12) the schedule changes the pressure both ways within the episode
     and covers more than 1.2 times the held-pressure slip controller's ground, more than at 0.7 kPa/s."""
     for seed in (0, 1):
-        held, _ = _episode("SoftSoil/LAV8x8-MixedEval-v0", "slip_control", seed, inflation_rate_kpa_s=5.0)
-        sched, pressures = _episode("SoftSoil/LAV8x8-MixedEval-v0", "inflation_schedule", seed,
+        held, _ = _episode("SoftSoil/LAV8x8-MixedEval-v1", "slip_control", seed, inflation_rate_kpa_s=5.0)
+        sched, pressures = _episode("SoftSoil/LAV8x8-MixedEval-v1", "inflation_schedule", seed,
                                     inflation_rate_kpa_s=5.0)
-        slow, _ = _episode("SoftSoil/LAV8x8-MixedEval-v0", "inflation_schedule", seed)
+        slow, _ = _episode("SoftSoil/LAV8x8-MixedEval-v1", "inflation_schedule", seed)
         assert float(sched["position_m"]) > 1.2 * float(held["position_m"])
         assert float(sched["position_m"]) > float(slow["position_m"])
         p = np.array(pressures)
@@ -176,7 +176,7 @@ def test_the_schedule_never_inflates_while_the_wheels_sink() -> None:
     from agents.baselines import make_baseline
 
     def episode(policy: str, kpa: float) -> tuple[np.ndarray, np.ndarray, float]:
-        env = gym.make("SoftSoil/LAV8x8-v0", terrain="heavy_clay", gvw_klb=16.0, inflation_kpa=kpa,
+        env = gym.make("SoftSoil/LAV8x8-v1", terrain="heavy_clay", gvw_klb=16.0, inflation_kpa=kpa,
                        inflation_control=True, inflation_range_kpa=(60.0, 350.0), time_limit=8.0)
         p = make_baseline(policy, env)
         obs, info = env.reset(seed=10000)
@@ -209,7 +209,7 @@ def test_bad_schedule_parameters_raise_naming_them(spec: str, needle: str) -> No
     from agents.common import AgentError
 
     with pytest.raises(AgentError) as err:
-        make_baseline(spec, gym.make("SoftSoil/LAV8x8-v0", inflation_control=True))
+        make_baseline(spec, gym.make("SoftSoil/LAV8x8-v1", inflation_control=True))
     assert needle in str(err.value)
 
 
@@ -218,7 +218,7 @@ def test_the_schedule_needs_inflation_actions() -> None:
     from agents.common import AgentError
 
     with pytest.raises(AgentError, match="inflation_control=True"):
-        make_baseline("inflation_schedule", gym.make("SoftSoil/LAV8x8-v0"))
+        make_baseline("inflation_schedule", gym.make("SoftSoil/LAV8x8-v1"))
 
 
 def test_the_single_wheel_rig_takes_inflation_control() -> None:
@@ -267,7 +267,7 @@ def test_the_adaptive_controller_reads_the_hull_speed_past_the_pressures() -> No
 
     targets = {}
     for infl in (False, True):
-        env = gym.make("SoftSoil/LAV8x8-DrySand-v0", inflation_control=infl)
+        env = gym.make("SoftSoil/LAV8x8-DrySand-v1", inflation_control=infl)
         p = make_baseline("adaptive_slip", env)
         adaptive = p.inner if isinstance(p, HoldPressure) else p
         assert adaptive.spec.hull_speed_index == (48 if infl else 40)

@@ -45,7 +45,7 @@ def test_single_env_info_is_numpy_scalars_and_arrays(env_id: str) -> None:
 @pytest.mark.parametrize("mode", ["vector_entry_point", "sync"])
 def test_vector_info_is_numeric_arrays(mode: str) -> None:
     """The native batch and Gymnasium's own SyncVectorEnv (which stacks the single env's info)."""
-    venv = gym.make_vec("SoftSoil/LAV8x8-MixedEval-v0", num_envs=3, vectorization_mode=mode)
+    venv = gym.make_vec("SoftSoil/LAV8x8-MixedEval-v1", num_envs=3, vectorization_mode=mode)
     _, info = venv.reset(seed=0)
     _numeric_arrays({k: v for k, v in info.items() if not k.startswith("_")}, 3)
     _, _, _, _, info = venv.step(venv.action_space.sample())
@@ -55,7 +55,7 @@ def test_vector_info_is_numeric_arrays(mode: str) -> None:
 
 
 def test_same_step_final_info_is_numeric() -> None:
-    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v0", num_envs=2, autoreset_mode="SameStep", time_limit=0.1)
+    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=2, autoreset_mode="SameStep", time_limit=0.1)
     venv.reset(seed=0)
     info: dict[str, Any] = {}
     for _ in range(3):
@@ -82,7 +82,7 @@ def test_single_wheel_info_is_numpy_scalars() -> None:
 
 
 def test_terrain_id_follows_the_first_axle_over_a_mixed_course() -> None:
-    env = gym.make("SoftSoil/LAV8x8-MixedEval-v0")
+    env = gym.make("SoftSoil/LAV8x8-MixedEval-v1")
     _, info = env.reset(seed=0)
     starts, ids = info["segment_starts_m"], info["segment_terrain_ids"]
     for _ in range(40):
@@ -96,7 +96,7 @@ def test_depth_and_sinkage_are_two_quantities_under_two_names() -> None:
     """``mean_depth_m`` is the mean of the wheels' ``depth_m`` (below the original ground); ``sinkage_m``
     is below the surface met, so a rear wheel running in the front wheels' rut sinks less into it than
     its depth; the old ambiguous ``mean_sinkage_m`` is gone."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0")
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1")
     env.reset(seed=0)
     for _ in range(120):
         _, _, _, _, info = env.step(np.full(8, 0.6, np.float32))
@@ -107,7 +107,7 @@ def test_depth_and_sinkage_are_two_quantities_under_two_names() -> None:
     env.close()
 
 
-@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-Randomised-v0", "SoftSoil/LAV8x8-MixedEval-v0"])
+@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-Randomised-v1", "SoftSoil/LAV8x8-MixedEval-v1"])
 def test_batched_terrain_ids_are_the_single_envs_along_mixed_courses(env_id: str) -> None:
     """``info["terrain_id"]`` of each sub-env of a batch (read for all slots at once) is the single env's
     (read for its one slot), step by step, over courses whose soil changes under the first axle; and some

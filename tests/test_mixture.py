@@ -15,7 +15,7 @@ from agents import train as tr
 from agents import train_config as tc
 from agents.common import AgentError, make_env
 
-SAND, CLAY, SLOPE = "SoftSoil/LAV8x8-DrySand-v0", "SoftSoil/LAV8x8-LeanClay-v0", "SoftSoil/LAV8x8-SandSlope-v0"
+SAND, CLAY, SLOPE = "SoftSoil/LAV8x8-DrySand-v1", "SoftSoil/LAV8x8-LeanClay-v1", "SoftSoil/LAV8x8-SandSlope-v1"
 
 
 def _data(mixture: Any, n_envs: int = 3, **softsoil: Any) -> dict[str, Any]:
@@ -45,7 +45,7 @@ def test_a_mixture_config_merges_each_parts_kwargs_over_the_blocks() -> None:
     ([], r"mixture = \[\]: expected a non-empty list"),
     ({"env_id": SAND}, r"mixture = .*expected a non-empty list"),
     (["DrySand"], r"mixture\[0\] = 'DrySand': expected a mapping"),
-    ([{"env_id": "SoftSoil/Nowhere-v0", "n_envs": 3}], r"mixture\[0\]\.env_id = 'SoftSoil/Nowhere-v0'"),
+    ([{"env_id": "SoftSoil/Nowhere-v1", "n_envs": 3}], r"mixture\[0\]\.env_id = 'SoftSoil/Nowhere-v1'"),
     ([{"env_id": SAND}], r"mixture\[0\]\.n_envs missing"),
     ([{"env_id": SAND, "n_envs": 0}, {"env_id": CLAY, "n_envs": 3}], r"mixture\[0\]\.n_envs = 0"),
     ([{"env_id": SAND, "n_envs": 3, "weight": 2}], r"mixture\[0\]\.weight \(value 2\): unknown key"),
@@ -66,7 +66,7 @@ def test_a_mixture_with_behaviour_cloning_is_refused() -> None:
 def test_a_part_whose_spaces_differ_is_refused_by_name() -> None:
     cfg = tc.config_from_dict(_data([{"env_id": SAND, "n_envs": 2},
                                      {"env_id": CLAY, "n_envs": 1, "env_kwargs": {"inflation_control": True}}]))
-    with pytest.raises(AgentError, match=r"mixture part SoftSoil/LAV8x8-LeanClay-v0 .*inflation_control.*spaces"):
+    with pytest.raises(AgentError, match=r"mixture part SoftSoil/LAV8x8-LeanClay-v1 .*inflation_control.*spaces"):
         tr.make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, mixture=cfg.mixture)
 
 

@@ -19,7 +19,7 @@ from agents.common import make_env
 from softsoil_env.config import klb_to_kg
 from softsoil_env.params import G
 
-SAND = "SoftSoil/LAV8x8-DrySand-v0"
+SAND = "SoftSoil/LAV8x8-DrySand-v1"
 
 
 class ScriptedEnv(gym.Env[Any, Any]):

@@ -50,7 +50,7 @@ else:
     raise SystemExit("the blocker let matplotlib through")
 import gymnasium as gym
 import softsoil_env
-env = gym.make("SoftSoil/LAV8x8-v0", time_limit=1.0)
+env = gym.make("SoftSoil/LAV8x8-v1", time_limit=1.0)
 env.reset(seed=0)
 env.step(env.action_space.sample())
 env.close()
@@ -118,7 +118,7 @@ def test_an_unknown_policy_names_the_shipped_ones(tmp_path: Path, monkeypatch: p
                r"'ppo_lean_clay', 'ppo_mixed'")
     with pytest.raises(common.AgentError, match=r"'ppo_nothing'.*" + shipped):
         ev.resolve_policy("ppo_nothing", env)
-    policy = ev.resolve_policy("ppo_lean_clay", common.make_env("SoftSoil/LAV8x8-LeanClay-v0", {"time_limit": 1.0}))
+    policy = ev.resolve_policy("ppo_lean_clay", common.make_env("SoftSoil/LAV8x8-LeanClay-v1", {"time_limit": 1.0}))
     assert isinstance(policy, ev.TrainedPolicy) and policy.name == "ppo_lean_clay"
 
 

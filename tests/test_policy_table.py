@@ -83,7 +83,7 @@ class _Full:
 def test_fixed_pressure_holds_the_starting_pressure_and_passes_the_torques() -> None:
     from agents.baselines import EnvSpec
 
-    env = make_env("SoftSoil/LAV8x8-SandSlope-v0", {"inflation_control": True, "inflation_kpa": 200.0})
+    env = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"inflation_control": True, "inflation_kpa": 200.0})
     es = EnvSpec.from_env(env)
     fixed = pt.FixedPressure(_Full(env.action_space.shape[0]), es)
     obs, info = env.reset(seed=0)
@@ -96,7 +96,7 @@ def test_fixed_pressure_holds_the_starting_pressure_and_passes_the_torques() -> 
     assert fixed.label == "full" + pt.FIXED_MARK
     # a policy trained without inflation control has no fixed-pressure twin (its held-pressure row is that)
     assert pt.fixed_pressure_for("ppo_dry_sand", env) is None
-    assert pt.fixed_pressure_for("ppo_dry_sand", make_env("SoftSoil/LAV8x8-SandSlope-v0", {})) is None
+    assert pt.fixed_pressure_for("ppo_dry_sand", make_env("SoftSoil/LAV8x8-SandSlope-v1", {})) is None
 
 
 def test_the_heldout_randomisation_lies_outside_the_training_ranges() -> None:
@@ -135,7 +135,7 @@ def test_every_heldout_task_settles_with_the_hull_clear(label: str) -> None:
 def test_snow_is_left_out_because_it_cannot_carry_the_vehicle() -> None:
     """The excluded soil: at the env's lightest weight and lowest pressure the LAV rests on its hull."""
     assert [name for name, _ in pt.EXCLUDED] == ["Snow"]
-    env = make_env("SoftSoil/LAV8x8-v0", {"terrain": "snow", "gvw_klb": 16.0, "inflation_kpa": 60.0})
+    env = make_env("SoftSoil/LAV8x8-v1", {"terrain": "snow", "gvw_klb": 16.0, "inflation_kpa": 60.0})
     try:
         _, info = env.reset(seed=10000)
         assert float(info["belly_load_N"]) > 10e3 and float(np.max(info["depth_m"])) > 0.45
@@ -146,8 +146,8 @@ def test_snow_is_left_out_because_it_cannot_carry_the_vehicle() -> None:
 def test_the_held_pressure_adapter_is_exact() -> None:
     """A 43-observation policy on SandSlope with inflation control, through the adapter, sees bit for bit
     the observation it sees on SandSlope without it, gives the same torques, and holds its pressure."""
-    plain = make_env("SoftSoil/LAV8x8-SandSlope-v0", {})
-    infl = make_env("SoftSoil/LAV8x8-SandSlope-v0", {"inflation_control": True})
+    plain = make_env("SoftSoil/LAV8x8-SandSlope-v1", {})
+    infl = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"inflation_control": True})
     try:
         ref = load_trained(policy_dir("ppo_dry_sand"), plain, "ppo_dry_sand")
         adapted = pt.trained_for("ppo_dry_sand", infl)
@@ -184,7 +184,7 @@ def _table_rows(text: str) -> dict[tuple[str, str], list[str]]:
 def test_a_tiny_policy_table(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """2 episodes of a baseline pair and a shipped policy on a task with inflation control (the adapter),
     a held-out soil (marked) and a per-axle task (the 8-action policy's row n/a, not dropped)."""
-    per_axle = ("SandSlope per axle", "SoftSoil/LAV8x8-SandSlope-v0", {"action_mode": "per_axle", "time_limit": 5.0})
+    per_axle = ("SandSlope per axle", "SoftSoil/LAV8x8-SandSlope-v1", {"action_mode": "per_axle", "time_limit": 5.0})
     monkeypatch.setattr(pt, "ALL_TASKS", (*pt.ALL_TASKS, per_axle))
     rc = pt.main(["--episodes", "2", "--tasks", "SandSlope + inflation", "HeavyClay 16 klb 60 kPa",
                   "SandSlope per axle", "--baselines", "inflation_schedule", "slip_control", "--shipped",
@@ -285,8 +285,8 @@ def test_a_vehicle_pressure_policy_on_a_per_axle_task_is_exact() -> None:
     from agents.metrics import run_episode
 
     kw = {"inflation_control": True, "time_limit": 6.0}
-    axles = make_env("SoftSoil/LAV8x8-Randomised-v0", kw)
-    vehicle = make_env("SoftSoil/LAV8x8-Randomised-v0", {**kw, "inflation_mode": "vehicle"})
+    axles = make_env("SoftSoil/LAV8x8-Randomised-v1", kw)
+    vehicle = make_env("SoftSoil/LAV8x8-Randomised-v1", {**kw, "inflation_mode": "vehicle"})
     adapted = pt.trained_for("ppo_generalist_inflation", axles)
     assert isinstance(adapted, pt.AxlesFromVehicle) and axles.action_space.shape == (12,)
     a = run_episode(axles, adapted, 10_003, "a")

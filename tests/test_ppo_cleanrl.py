@@ -87,7 +87,7 @@ def test_trains_saves_reproducibly_and_evaluates(tmp_path: Path) -> None:
     (["--num-envs", "0"], "--num-envs 0"),
     (["--num-minibatches", "7"], "--num-minibatches 7"),
     (["--gamma", "1.5"], "--gamma 1.5"),
-    (["--env-id", "SoftSoil/Nope-v0"], "SoftSoil/Nope-v0"),
+    (["--env-id", "SoftSoil/Nope-v1"], "SoftSoil/Nope-v1"),
 ])
 def test_bad_arguments_are_one_line(tmp_path: Path, argv: list[str], message: str) -> None:
     err = io.StringIO()
@@ -108,7 +108,7 @@ def test_an_agent_for_other_spaces_is_refused_by_evaluate(tmp_path: Path) -> Non
                 "obs_var": torch.ones(10), "n_obs": 10, "n_act": 8, "hidden": 16, "bounded_mean": False},
                tmp_path / pc.AGENT_FILE)
     (tmp_path / pc.META_FILE).write_text(json.dumps({"algo": "cleanrl_ppo"}))
-    env = make_env("SoftSoil/LAV8x8-DrySand-v0", {"time_limit": 1.0})
+    env = make_env("SoftSoil/LAV8x8-DrySand-v1", {"time_limit": 1.0})
     with pytest.raises(AgentError, match=r"trained for 10 observations and 8 actions"):
         ev.load_trained(tmp_path, env)
 
@@ -168,7 +168,7 @@ def test_run_directories_are_never_mixed_and_bad_starts_touch_nothing(tmp_path: 
     for argv, message in (
         ([*TINY_ARGV, "--out", str(a_file)], "a file, not a directory"),
         ([*TINY_ARGV, "--out", str(run)], "already holds a run"),
-        ([*TINY_ARGV, "--env-id", "SoftSoil/Nope-v0", "--overwrite", "--out", str(run)], "SoftSoil/Nope-v0"),
+        ([*TINY_ARGV, "--env-id", "SoftSoil/Nope-v1", "--overwrite", "--out", str(run)], "SoftSoil/Nope-v1"),
         ([*TINY_ARGV, "--env-kwargs", "tyre=1", "--out", str(tmp_path / "new")], "tyre"),
         (["--resume", "--out", str(run)], "has done 1 of its 1 updates"),
         (["--resume", "--seed", "3", "--out", str(run)], "--seed given"),

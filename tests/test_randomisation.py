@@ -1,4 +1,4 @@
-"""SoftSoil/LAV8x8-Randomised-v0 and its randomisation preset (``configs/randomisation/``)."""
+"""SoftSoil/LAV8x8-Randomised-v1 and its randomisation preset (``configs/randomisation/``)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from softsoil_env import config
 from softsoil_env.params import SOIL_FIELDS, Distribution, ParameterError, Randomisation
 from softsoil_env.spec import make_spec
 
-ENV_ID = "SoftSoil/LAV8x8-Randomised-v0"
+ENV_ID = "SoftSoil/LAV8x8-Randomised-v1"
 ROOT = Path(__file__).resolve().parents[1]
 #: The shipped terrains that carry the LAV at 24-32 klb: the default ranges must span each of them.
 CARRYING = ("dry_sand", "lean_clay", "sandy_loam", "clayey_soil", "lete_sand", "rubicon_sandy_loam")

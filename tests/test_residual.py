@@ -19,7 +19,7 @@ from agents.residual import ResidualEnv, ResidualPolicy, ResidualSettings, combi
 from agents.train import train
 from agents.train_config import config_from_dict
 
-ENV = "SoftSoil/LAV8x8-DrySand-v0"
+ENV = "SoftSoil/LAV8x8-DrySand-v1"
 SHORT = {"time_limit": 6.0}
 
 

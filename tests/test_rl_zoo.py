@@ -21,7 +21,7 @@ from softsoil_env import config
 ROOT = Path(__file__).resolve().parents[1]
 ZOO = config.preset_dir("zoo") / "ppo.yaml"
 IDS = [*softsoil_env.ENV_IDS, softsoil_env.SINGLE_WHEEL_ID]
-ZOO_ENV = "SoftSoil/LAV8x8-DrySand-v0"
+ZOO_ENV = "SoftSoil/LAV8x8-DrySand-v1"
 
 
 def test_the_zoo_file_has_a_block_per_registered_id_that_both_tools_read() -> None:
@@ -54,7 +54,7 @@ def test_shipped_recipes_keep_their_env_kwargs_where_rl_zoo3_reads_them(name: st
 
 
 def test_env_kwargs_in_both_places_are_refused() -> None:
-    data = {"SoftSoil/LAV8x8-DrySand-v0": {"n_timesteps": 100, "env_kwargs": {"slip_weight": 2.0}},
+    data = {"SoftSoil/LAV8x8-DrySand-v1": {"n_timesteps": 100, "env_kwargs": {"slip_weight": 2.0}},
             "softsoil": {"env_kwargs": {"slip_weight": 3.0}}}
     with pytest.raises(AgentError, match="env kwargs in both"):
         tc.config_from_dict(data)
@@ -160,7 +160,7 @@ def test_zoo_eval_reads_rl_zoo3s_saved_files_and_refuses_what_it_cannot_evaluate
     assert "nowhere" in capsys.readouterr().err
     assert zoo_eval.main([str(run), "--out", out]) == 2  # no model
     assert f"no {ZOO_ENV.replace('/', '-')}.zip" in capsys.readouterr().err
-    rig = _fake_run(tmp_path / "rig", "SoftSoil/SingleWheel-v0")
+    rig = _fake_run(tmp_path / "rig", "SoftSoil/SingleWheel-v1")
     assert zoo_eval.main([str(rig), "--baselines", "slip_control", "--out", out]) == 2
     assert "the rig is evaluated beside no torque and random torque only" in capsys.readouterr().err
     assert zoo_eval.main([str(run), "--episodes", "0", "--out", out]) == 2
@@ -180,7 +180,7 @@ def test_zoo_eval_runs_the_rig_beside_no_torque_and_random_torque(tmp_path: Path
     from agents import zoo_eval
     from agents.common import make_env
 
-    env_id = "SoftSoil/SingleWheel-v0"
+    env_id = "SoftSoil/SingleWheel-v1"
     run = _fake_run(tmp_path / "run", env_id)
     kwargs = {"time_limit": 3.0}
     (run / env_id.replace("/", "-") / "config.yml").write_text(yaml.dump(OrderedDict([("env_kwargs", kwargs)])),
@@ -224,6 +224,6 @@ def test_a_stopped_zoo_eval_writes_the_episodes_it_completed(zoo_run: Path, tmp_
 
 
 def test_an_unknown_softsoil_key_is_named_with_its_value() -> None:
-    data = {"SoftSoil/LAV8x8-DrySand-v0": {"n_timesteps": 100}, "softsoil": {"sed": 4}}
+    data = {"SoftSoil/LAV8x8-DrySand-v1": {"n_timesteps": 100}, "softsoil": {"sed": 4}}
     with pytest.raises(AgentError, match=r"softsoil\.sed \(value 4\): unknown key; expected any of \['algo'"):
         tc.config_from_dict(data)

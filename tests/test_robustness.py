@@ -20,7 +20,7 @@ def test_short_run_counts_steps_and_finds_nothing_wrong(capsys: pytest.CaptureFi
 
 
 def test_bounds_check_flags_a_body_below_the_surface_and_a_runaway_speed() -> None:
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=3, time_limit=1.0)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=3, time_limit=1.0)
     venv.reset(seed=0)
     venv.step(np.zeros((3, 8), np.float32))
     state = venv.unwrapped.batch.storage.state

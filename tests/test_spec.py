@@ -161,12 +161,12 @@ def test_action_of_wheel_follows_the_action_groups(mode: str, expected: list[int
 def test_bad_constructor_arguments_raise_clear_errors(kwargs, needle):
     """Bad arguments raise ParameterError naming the value."""
     with pytest.raises(ParameterError, match=needle):
-        gym.make("SoftSoil/LAV8x8-v0", **kwargs)
+        gym.make("SoftSoil/LAV8x8-v1", **kwargs)
 
 
 def test_reset_options_and_randomisation():
     """reset(options=...) sets the weight and speed; a weight range is drawn from the seeded generator."""
-    env = gym.make("SoftSoil/LAV8x8-v0", gvw_klb=(24.0, 32.0))
+    env = gym.make("SoftSoil/LAV8x8-v1", gvw_klb=(24.0, 32.0))
     _, info = env.reset(seed=0, options={"gvw_klb": 30.0, "initial_speed": 4.0})
     assert info["gvw_klb"] == pytest.approx(30.0)
     assert info["speed_mps"] == pytest.approx(4.0, rel=1e-6)
@@ -178,7 +178,7 @@ def test_reset_options_and_randomisation():
 
 def test_mixed_course_draws_segments_per_reset():
     """The mixed course is redrawn at each reset from the seeded generator."""
-    env = gym.make("SoftSoil/LAV8x8-Mixed-v0")
+    env = gym.make("SoftSoil/LAV8x8-Mixed-v1")
     env.reset(seed=0)
     a = env.unwrapped.sim.course.terrain_names
     env.reset(seed=1)

@@ -87,16 +87,16 @@ def test_the_shipped_sweeps_expand_into_checked_trials() -> None:
 
 
 def test_env_ids_softsoil_paths_and_a_seeded_random_search(tmp_path: Path) -> None:
-    data = _tiny(grid={"env_id": ["SoftSoil/LAV8x8-DrySand-v0", "SoftSoil/LAV8x8-LeanClay-v0"]},
+    data = _tiny(grid={"env_id": ["SoftSoil/LAV8x8-DrySand-v1", "SoftSoil/LAV8x8-LeanClay-v1"]},
                  search={"num_samples": 3, "seed": 5, "space": {"learning_rate": {"loguniform": [1e-5, 1e-3]},
                                                                 "env_kwargs.gvw_klb": {"choice": [24, 32]},
                                                                 "n_epochs": {"randint": [1, 3]}}})
     for k in ("learning_rate", "n_epochs"):
         del data["set"][k]  # given in set and searched: refused (below)
     plan = sw.load_sweep(_write(tmp_path / "s.yaml", data))
-    base_kwargs = tc.read_yaml(tc.config_path(data["train_config"]))["SoftSoil/LAV8x8-DrySand-v0"]["env_kwargs"]
+    base_kwargs = tc.read_yaml(tc.config_path(data["train_config"]))["SoftSoil/LAV8x8-DrySand-v1"]["env_kwargs"]
     assert len(plan.trials) == 6 and plan.param_names[0] == "env_id"
-    assert [t.env_id for t in plan.trials] == ["SoftSoil/LAV8x8-DrySand-v0"] * 3 + ["SoftSoil/LAV8x8-LeanClay-v0"] * 3
+    assert [t.env_id for t in plan.trials] == ["SoftSoil/LAV8x8-DrySand-v1"] * 3 + ["SoftSoil/LAV8x8-LeanClay-v1"] * 3
     for t in plan.trials:
         assert list(t.train) == ["softsoil", t.env_id]  # the env block moved to the trial's id
         lr = t.train[t.env_id]["learning_rate"]
@@ -122,7 +122,7 @@ def test_env_ids_softsoil_paths_and_a_seeded_random_search(tmp_path: Path) -> No
     ({"grid": {"learnig_rate": [1e-4]}}, "learnig_rate (value 0.0001): not an argument of PPO"),
     ({"grid": {"softsoil.eval_frq": [10]}}, "softsoil.eval_frq (value 10): unknown key"),
     ({"grid": {"other.x": [1]}}, "parameter 'other.x': expected env_id, seed, env_kwargs.<key>, softsoil.<key>"),
-    ({"grid": {"env_id": ["SoftSoil/LAV4x4-v0"]}}, "top-level key 'SoftSoil/LAV4x4-v0'"),
+    ({"grid": {"env_id": ["SoftSoil/LAV4x4-v1"]}}, "top-level key 'SoftSoil/LAV4x4-v1'"),
     ({"grid": {"softsoil.env_kwargs.gvw_klb": [-3]}}, "gvw_klb"),
     ({"grid": {"seed": [1]}, "search": {"space": {"seed": {"choice": [2]}}}}, "parameter 'seed' given twice"),
     ({"train_config": "no_such_config"}, "train_config = 'no_such_config': no such file"),
@@ -318,7 +318,7 @@ def test_the_env_trains_one_ppo_iteration_in_rllib(ray_address: str) -> None:
 
     from agents.rllib_env import register_env
 
-    name = register_env("SoftSoil/LAV8x8-DrySand-v0", name="lav-dry-sand", time_limit=2.0)
+    name = register_env("SoftSoil/LAV8x8-DrySand-v1", name="lav-dry-sand", time_limit=2.0)
     config = (PPOConfig()
               .api_stack(enable_rl_module_and_learner=True, enable_env_runner_and_connector_v2=True)
               .environment(name, env_config={"gvw_klb": 32})
@@ -335,4 +335,4 @@ def test_the_env_trains_one_ppo_iteration_in_rllib(ray_address: str) -> None:
     learner = result["learners"]["default_policy"]
     assert learner["num_module_steps_trained"] > 0 and learner["total_loss"] == pytest.approx(learner["total_loss"])
     with pytest.raises(AgentError, match="gvw_klb"):
-        register_env("SoftSoil/LAV8x8-DrySand-v0", gvw_klb=-1.0)
+        register_env("SoftSoil/LAV8x8-DrySand-v1", gvw_klb=-1.0)

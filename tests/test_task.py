@@ -171,7 +171,7 @@ def test_stuck_penalty_out_of_range_is_an_error_naming_it(bad: float) -> None:
     with pytest.raises(ParameterError, match="stuck_penalty"):
         RewardParams(stuck_penalty=bad)
     with pytest.raises(ParameterError, match="stuck_penalty"):
-        gym.make("SoftSoil/LAV8x8-v0", stuck_penalty=bad)
+        gym.make("SoftSoil/LAV8x8-v1", stuck_penalty=bad)
 
 
 def test_env_pays_the_stuck_penalty_when_it_ends_immobilised() -> None:
@@ -180,7 +180,7 @@ def test_env_pays_the_stuck_penalty_when_it_ends_immobilised() -> None:
     same seed without the penalty gives the same rewards less that term, bit for bit."""
     runs = []
     for penalty in (12.0, 0.0):
-        env = gym.make("SoftSoil/LAV8x8-v0", stuck_penalty=penalty, stuck_min_time=1.0, stuck_time=0.5)
+        env = gym.make("SoftSoil/LAV8x8-v1", stuck_penalty=penalty, stuck_min_time=1.0, stuck_time=0.5)
         env.reset(seed=4)
         rows = []
         for _ in range(200):
@@ -285,7 +285,7 @@ def test_compiled_observation_and_reward_agree_with_their_formulas(penalty: str)
     """The compiled task's observation and reward terms equal the docstring's formulas
     evaluated on the simulation's readings, for each slip penalty; full torque on sand
     makes the slip exceed a 5 % threshold, so the penalty is not trivially zero."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", slip_penalty=penalty, slip_threshold=0.05).unwrapped
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", slip_penalty=penalty, slip_threshold=0.05).unwrapped
     env.reset(seed=2)
     sim = env.sim
     a = np.full(8, 1.0, dtype=np.float32)

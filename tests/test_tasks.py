@@ -187,8 +187,8 @@ def test_sand_slope_separates_full_torque_from_slip_control() -> None:
     """A hill start on the dry-sand grade: full torque spins the wheels, digs in and is
     immobilised; the slip controller climbs to the crest (the task's success)."""
     for seed in (0, 1):
-        full = _run("SoftSoil/LAV8x8-SandSlope-v0", "constant", seed)
-        slip = _run("SoftSoil/LAV8x8-SandSlope-v0", "slip_control", seed)
+        full = _run("SoftSoil/LAV8x8-SandSlope-v1", "constant", seed)
+        slip = _run("SoftSoil/LAV8x8-SandSlope-v1", "slip_control", seed)
         assert math.radians(6.0) <= float(full["slope_grade_rad"]) <= math.radians(10.0)
         assert bool(full["immobilised"]) and not bool(full["reached_goal"])
         assert bool(slip["reached_goal"]) and not bool(slip["immobilised"])
@@ -197,8 +197,8 @@ def test_sand_slope_separates_full_torque_from_slip_control() -> None:
 def test_tow_separates_the_controllers_in_drawbar_work() -> None:
     """Under the towed sled, full torque digs in at once; the slip controller pulls the load
     down the course, doing over a hundred times the drawbar work."""
-    full = _run("SoftSoil/LAV8x8-Tow-v0", "constant", 0)
-    slip = _run("SoftSoil/LAV8x8-Tow-v0", "slip_control", 0)
+    full = _run("SoftSoil/LAV8x8-Tow-v1", "constant", 0)
+    slip = _run("SoftSoil/LAV8x8-Tow-v1", "slip_control", 0)
     assert bool(full["immobilised"])
     assert float(slip["tow_work_J"]) > 100.0 * max(float(full["tow_work_J"]), 1.0)
     assert float(slip["position_m"]) > 50.0
@@ -208,7 +208,7 @@ def test_the_evaluation_course_has_one_layout_listed_in_info() -> None:
     """MixedEval: every episode, whatever its seed, runs the same segment layout (drawn from the
     layout seed), listed in info as segment starts [m] and terrain ids into the spec's terrains;
     the soils themselves are scattered per episode; the batched env lists it per sub-env."""
-    env = gym.make("SoftSoil/LAV8x8-MixedEval-v0")
+    env = gym.make("SoftSoil/LAV8x8-MixedEval-v1")
     _, a = env.reset(seed=0)
     _, b = env.reset(seed=7)
     assert np.array_equal(a["segment_starts_m"], b["segment_starts_m"])
@@ -222,11 +222,11 @@ def test_the_evaluation_course_has_one_layout_listed_in_info() -> None:
     k_a = env.unwrapped.sim.course.segments[0].terrain.k_phi
     env.reset(seed=8)
     assert env.unwrapped.sim.course.segments[0].terrain.k_phi != k_a  # scattered per episode
-    venv = gym.make_vec("SoftSoil/LAV8x8-MixedEval-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec("SoftSoil/LAV8x8-MixedEval-v1", num_envs=2, vectorization_mode="vector_entry_point")
     _, vi = venv.reset(seed=3)
     assert vi["segment_starts_m"].shape == (2, len(ids)) and np.array_equal(vi["segment_terrain_ids"][1], ids)
     # The plain mixed course draws a new layout per seed.
-    m = gym.make("SoftSoil/LAV8x8-Mixed-v0")
+    m = gym.make("SoftSoil/LAV8x8-Mixed-v1")
     m.reset(seed=0)
     first = [g.end for g in m.unwrapped.sim.course.segments]
     m.reset(seed=7)
@@ -247,14 +247,14 @@ def test_bad_layout_seeds_raise(kwargs: dict, needle: str) -> None:
 def test_info_carries_the_steps_mobility_readings() -> None:
     """``dp_over_w`` is the wheels' net drawbar pull over the weight, ``excess_slip`` whether a wheel's
     |slip| is past the reward's threshold; the batched env gives the same per sub-env."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0")
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1")
     env.reset(seed=0)
     for _ in range(5):
         _, _, _, _, info = env.step(np.ones(8, np.float32))
     weight = config.klb_to_kg(float(info["gvw_klb"])) * 9.80665
     assert float(info["dp_over_w"]) == pytest.approx(float(np.sum(info["drawbar_pull_N"])) / weight, rel=1e-12)
     assert bool(info["excess_slip"]) == bool(np.any(np.abs(info["slip"]) > 0.2))
-    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=2, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     for _ in range(5):
         vi = venv.step(np.ones((2, 8), np.float32))[-1]

@@ -18,7 +18,7 @@ torchrl_utils = pytest.importorskip("torchrl.envs.utils")
 import softsoil_env  # noqa: E402,F401  (registers the ids)
 
 README = Path(__file__).resolve().parent.parent / "README.md"
-ENV_ID = "SoftSoil/LAV8x8-MixedEval-v0"  # a mixed course: terrain_id and the layout arrays change along it
+ENV_ID = "SoftSoil/LAV8x8-MixedEval-v1"  # a mixed course: terrain_id and the layout arrays change along it
 
 
 def test_single_env_specs_info_and_rollout() -> None:
@@ -50,7 +50,7 @@ def test_vector_env_num_envs_2() -> None:
 
 
 def test_native_vector_env_with_same_step_autoreset() -> None:
-    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v0", num_envs=2, autoreset_mode="SameStep")
+    venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=2, autoreset_mode="SameStep")
     env = torchrl_envs.GymWrapper(venv)
     torchrl_utils.check_env_specs(env)
     td = env.rollout(6)

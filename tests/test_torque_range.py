@@ -21,14 +21,14 @@ from softsoil_env.single_wheel_env import SingleWheelEnv
 @pytest.mark.parametrize(("action", "fraction"), [(-1.0, 0.0), (0.0, 0.5), (0.5, 0.75), (1.0, 1.0), (-3.0, 0.0)])
 def test_drive_only_actions_ask_for_the_torque_fractions_of_the_range(action: float, fraction: float) -> None:
     """From rest (no power cap yet) the applied torque is the range's fraction of max_torque."""
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", torque_range=(0.0, 1.0), max_torque=2000.0)
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", torque_range=(0.0, 1.0), max_torque=2000.0)
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.full(8, action, np.float32))
     assert np.allclose(info["torque_Nm"], fraction * 2000.0, rtol=0, atol=1e-9)
 
 
 def test_an_asymmetric_range_is_linear_between_its_ends() -> None:
-    env = gym.make("SoftSoil/LAV8x8-DrySand-v0", torque_range=(-0.2, 0.6), action_mode="shared")
+    env = gym.make("SoftSoil/LAV8x8-DrySand-v1", torque_range=(-0.2, 0.6), action_mode="shared")
     env.reset(seed=0)
     torques = []
     for a in (-1.0, 0.0, 1.0):
@@ -48,17 +48,17 @@ def test_the_batch_replays_the_single_env_with_a_torque_range() -> None:
 
     rng = np.random.default_rng(5)
     acts = rng.uniform(-1, 1, (30, 2, 8)).astype(np.float32)
-    venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v0", num_envs=2, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v1", num_envs=2, vectorization_mode="vector_entry_point",
                         torque_range=(0.0, 1.0))
     assert venv.unwrapped.torque_range == (0.0, 1.0)
-    assert_batch_replays_single("SoftSoil/LAV8x8-Mixed-v0", {"torque_range": (0.0, 1.0)}, acts, seed=4)
+    assert_batch_replays_single("SoftSoil/LAV8x8-Mixed-v1", {"torque_range": (0.0, 1.0)}, acts, seed=4)
 
 
 def test_drive_only_differs_from_the_default_where_it_must() -> None:
     """The same actions ask for other torques: a zero action drives at half torque, not none."""
     out = []
     for tr in ((-1.0, 1.0), (0.0, 1.0)):
-        env = gym.make("SoftSoil/LAV8x8-DrySand-v0", torque_range=tr)
+        env = gym.make("SoftSoil/LAV8x8-DrySand-v1", torque_range=tr)
         env.reset(seed=1)
         for _ in range(40):
             _, _, _, _, info = env.step(np.zeros(8, np.float32))
@@ -72,7 +72,7 @@ def test_the_baselines_drive_the_same_episode_through_any_torque_range(baseline:
     """They act in torque fractions; TorqueRemap turns them into the env's actions."""
     ends = []
     for tr in ((-1.0, 1.0), (0.0, 1.0), (-0.5, 1.0)):
-        env = gym.make("SoftSoil/LAV8x8-SandSlope-v0", torque_range=tr)
+        env = gym.make("SoftSoil/LAV8x8-SandSlope-v1", torque_range=tr)
         pol = make_baseline(baseline, env)
         obs, info = env.reset(seed=10000)
         pol.reset(10000)
@@ -90,7 +90,7 @@ def test_the_baselines_drive_the_same_episode_through_any_torque_range(baseline:
                                  (0.0,), (True, 1.0), None])
 def test_a_bad_torque_range_is_a_clear_error_naming_it(bad: object) -> None:
     with pytest.raises(ParameterError, match=r"torque_range = .*expected a \(low, high\) pair"):
-        gym.make("SoftSoil/LAV8x8-v0", torque_range=bad)
+        gym.make("SoftSoil/LAV8x8-v1", torque_range=bad)
     with pytest.raises(ParameterError, match=r"torque_range = "):
         SingleWheelEnv(torque_range=bad)
 
@@ -140,6 +140,6 @@ def test_a_bad_torque_range_in_a_policys_meta_is_a_clear_error(tmp_path) -> None
     meta = json.loads((d / "meta.json").read_text())
     meta["env_kwargs"]["torque_range"] = [1.0, 0.3]
     (d / "meta.json").write_text(json.dumps(meta))
-    env = gym.make("SoftSoil/LAV8x8-Randomised-v0")
+    env = gym.make("SoftSoil/LAV8x8-Randomised-v1")
     with pytest.raises(AgentError, match=r"meta.json env_kwargs: torque_range = \[1.0, 0.3\]"):
         load_trained(d, env)

@@ -21,7 +21,7 @@ from agents import train_config as tc
 
 from helpers import signal_run
 
-SAND = "SoftSoil/LAV8x8-DrySand-v0"
+SAND = "SoftSoil/LAV8x8-DrySand-v1"
 START_TIMEOUT_S = 180.0
 """Generous: a cold start compiles the numba kernels; a slow 2-core machine runs other tests beside."""
 
@@ -223,8 +223,8 @@ def test_a_failed_start_changes_nothing_on_disk(tmp_path: Path) -> None:
         (_config(tmp_path, "device.yaml", device="gpu"), "'gpu'"),
     ]
     unknown_id = tmp_path / "id.yaml"
-    unknown_id.write_text("SoftSoil/LAV4x4-v0:\n  n_timesteps: 100\n")
-    bad.append((unknown_id, "SoftSoil/LAV4x4-v0"))
+    unknown_id.write_text("SoftSoil/LAV4x4-v1:\n  n_timesteps: 100\n")
+    bad.append((unknown_id, "SoftSoil/LAV4x4-v1"))
     before = _tree(tmp_path)
     for cfg, message in bad:
         for out, extra in ((tmp_path / "new_run", []), (run, ["--overwrite"])):

@@ -39,11 +39,11 @@ def single_rollout(env_id: str, seed: int, actions: np.ndarray, **kwargs) -> lis
     return rows
 
 
-@pytest.mark.parametrize("env_id,n,extra", [("SoftSoil/LAV8x8-v0", 3, {}), ("SoftSoil/LAV8x8-Mixed-v0", 9, {}),
-                                            ("SoftSoil/LAV8x8-SandSlope-v0", 3, {}), ("SoftSoil/LAV8x8-Tow-v0", 3, {}),
-                                            ("SoftSoil/LAV8x8-Tow-v0", 3, {"tow_hitch_m": (2.1, 0.3)}),
-                                            ("SoftSoil/LAV8x8-MixedEval-v0", 3, {}),
-                                            ("SoftSoil/LAV8x8-Randomised-v0", 9, {})])
+@pytest.mark.parametrize("env_id,n,extra", [("SoftSoil/LAV8x8-v1", 3, {}), ("SoftSoil/LAV8x8-Mixed-v1", 9, {}),
+                                            ("SoftSoil/LAV8x8-SandSlope-v1", 3, {}), ("SoftSoil/LAV8x8-Tow-v1", 3, {}),
+                                            ("SoftSoil/LAV8x8-Tow-v1", 3, {"tow_hitch_m": (2.1, 0.3)}),
+                                            ("SoftSoil/LAV8x8-MixedEval-v1", 3, {}),
+                                            ("SoftSoil/LAV8x8-Randomised-v1", 9, {})])
 def test_batched_env_replays_single_envs_bit_for_bit(env_id: str, n: int, extra: dict) -> None:
     """Sub-env i of make_vec(seed=s) is gym.make reset with s + i: same observations,
     rewards and episode ends at every step, across NEXT_STEP autoresets. With 9
@@ -74,10 +74,10 @@ def test_same_step_autoreset_reports_the_final_observation() -> None:
     observation, and info["final_obs"] holds the last one, as the single env saw it."""
     n = 2
     actions = np.full((40, n, 8), 0.5, dtype=np.float32)
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, **SHORT)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, **SHORT)
     assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     venv.reset(seed=5)
-    env = gym.make("SoftSoil/LAV8x8-v0", **SHORT)
+    env = gym.make("SoftSoil/LAV8x8-v1", **SHORT)
     env.reset(seed=5)
     seen = 0
     for a in actions:
@@ -109,7 +109,7 @@ def test_disabled_autoreset_resets_only_the_masked_envs() -> None:
 
 def test_batched_env_is_deterministic_and_seeds_matter() -> None:
     def run(seed: int) -> np.ndarray:
-        venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v0", num_envs=2)
+        venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v1", num_envs=2)
         venv.reset(seed=seed)
         for _ in range(20):
             o, *_ = venv.step(np.full((2, 8), 0.7, dtype=np.float32))
@@ -133,7 +133,7 @@ def test_bad_batched_env_arguments_raise(kwargs: dict, needle: str) -> None:
 
 
 def test_bad_batched_actions_raise() -> None:
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=2)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=2)
     venv.reset(seed=0)
     with pytest.raises(ValueError, match="shape"):
         venv.step(np.zeros((3, 8)))
@@ -147,9 +147,9 @@ def test_bad_batched_actions_raise() -> None:
 
 def test_batched_info_matches_the_single_env() -> None:
     """The info arrays carry the single env's keys and values."""
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=2)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=2)
     venv.reset(seed=4)
-    env = gym.make("SoftSoil/LAV8x8-v0")
+    env = gym.make("SoftSoil/LAV8x8-v1")
     env.reset(seed=4)
     a = np.full((2, 8), 0.6, dtype=np.float32)
     for _ in range(10):
@@ -171,9 +171,9 @@ def test_sb3_adapter_matches_the_single_env_and_trains() -> None:
 
     from softsoil_env.sb3 import SB3VecEnv
 
-    venv = SB3VecEnv("SoftSoil/LAV8x8-v0", n_envs=2, seed=7, **SHORT)
+    venv = SB3VecEnv("SoftSoil/LAV8x8-v1", n_envs=2, seed=7, **SHORT)
     obs = venv.reset()
-    env = gym.make("SoftSoil/LAV8x8-v0", **SHORT)
+    env = gym.make("SoftSoil/LAV8x8-v1", **SHORT)
     sobs, _ = env.reset(seed=7)
     assert np.array_equal(obs[0], sobs)
     a = np.full((2, 8), 0.5, dtype=np.float32)
@@ -212,7 +212,7 @@ def test_sb3_adapter_refuses_batch_wide_calls_for_one_sub_env_and_sets_its_gener
     set_attr("np_random", g, indices=[i]) sets sub-env i's generator only."""
     from softsoil_env.sb3 import SB3VecEnv
 
-    venv = SB3VecEnv("SoftSoil/LAV8x8-DrySand-v0", n_envs=2, seed=0)
+    venv = SB3VecEnv("SoftSoil/LAV8x8-DrySand-v1", n_envs=2, seed=0)
     venv.reset()
     with pytest.raises(AttributeError, match="acts on every sub-env"):
         venv.env_method("reset", indices=[0])
@@ -227,8 +227,8 @@ def test_sb3_adapter_refuses_batch_wide_calls_for_one_sub_env_and_sets_its_gener
 def test_metadata_names_the_autoreset_mode_it_implements(mode: AutoresetMode | str) -> None:
     """``metadata["autoreset_mode"]`` is the Gymnasium enum of the mode asked for (by enum or by
     its string), what Gymnasium's vector wrappers read; the registered ids default to NEXT_STEP."""
-    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=1, autoreset_mode=mode, **SHORT)
+    venv = gym.make_vec("SoftSoil/LAV8x8-v1", num_envs=1, autoreset_mode=mode, **SHORT)
     want = AutoresetMode(mode)
     assert venv.metadata["autoreset_mode"] is want and venv.unwrapped.autoreset_mode is want
     venv.close()
-    assert gym.make_vec("SoftSoil/LAV8x8-DrySand-v0", num_envs=1).metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=1).metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP

@@ -16,7 +16,7 @@ from agents.common import AgentError
 from softsoil_env import config
 from softsoil_env.params import ParameterError
 
-SAND = "SoftSoil/LAV8x8-DrySand-v0"
+SAND = "SoftSoil/LAV8x8-DrySand-v1"
 BROKEN = "name: broken\nn: 1.1\n k_c_kn: 0.9\n"
 """A key indented under a scalar: PyYAML reports it on line 3."""
 
@@ -81,10 +81,10 @@ def test_study_tools_refuse_a_repeated_key(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("text", "message"), [
-    ("SoftSoil/LAV8x8-DrySand-v0:\n  n_timesteps: 100\n  n_envs: [2,\n", "line 4"),
-    ("SoftSoil/LAV8x8-DrySand-v0:\n  n_timesteps: 100\n  n_envs: 2\n  n_envs: 4\n", "'n_envs' given twice"),
-    ("SoftSoil/LAV8x8-DrySand-v0:\n  n_timesteps: 100\nsoftsoil:\n  seed: 1\n  seed: 2\n", "'seed' given twice"),
-    ("SoftSoil/LAV8x8-DrySand-v0:\n  n_timesteps: 100\nSoftSoil/LAV8x8-DrySand-v0:\n  n_timesteps: 200\n",
+    ("SoftSoil/LAV8x8-DrySand-v1:\n  n_timesteps: 100\n  n_envs: [2,\n", "line 4"),
+    ("SoftSoil/LAV8x8-DrySand-v1:\n  n_timesteps: 100\n  n_envs: 2\n  n_envs: 4\n", "'n_envs' given twice"),
+    ("SoftSoil/LAV8x8-DrySand-v1:\n  n_timesteps: 100\nsoftsoil:\n  seed: 1\n  seed: 2\n", "'seed' given twice"),
+    ("SoftSoil/LAV8x8-DrySand-v1:\n  n_timesteps: 100\nSoftSoil/LAV8x8-DrySand-v1:\n  n_timesteps: 200\n",
      "given twice"),
 ])
 def test_train_config_broken_or_repeated_is_one_line(tmp_path: Path, text: str, message: str) -> None:

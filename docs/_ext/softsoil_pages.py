@@ -36,7 +36,7 @@ _PRESET_KINDS = ("terrains", "tires", "vehicles", "scenarios", "randomisation")
 
 
 def page_name(env_id: str) -> str:
-    """The page of an env id: ``SoftSoil/LAV8x8-v0`` -> ``LAV8x8-v0``."""
+    """The page of an env id: ``SoftSoil/LAV8x8-v1`` -> ``LAV8x8-v0``."""
     return env_id.split("/", 1)[-1]
 
 
@@ -94,7 +94,7 @@ def _env_page(env_id: str) -> str:
 
 def _envs_index(ids: list[str]) -> str:
     lines = ["# Environments", "",
-             "Importing `softsoil_env` registers these ids; `gym.make(\"softsoil_env:SoftSoil/LAV8x8-v0\")` works in "
+             "Importing `softsoil_env` registers these ids; `gym.make(\"softsoil_env:SoftSoil/LAV8x8-v1\")` works in "
              "a process that never imported it. Each page is generated from the registry and the code.", "",
              "| id | action space | observation | registered kwargs |", "|---|---|---|---|"]
     for env_id in ids:
@@ -128,7 +128,7 @@ def _arguments() -> str:
         "{func}`softsoil_env.spec.make_spec` and `render_mode`, with the units and ranges given in "
         "{class}`~softsoil_env.env.SoftSoilEnv`'s docstring (its \"Arguments\" section, on every env page).", "",
         _signature_table(make_spec), "",
-        "`SoftSoil/SingleWheel-v0` ({class}`~softsoil_env.single_wheel_env.SingleWheelEnv`):", "",
+        "`SoftSoil/SingleWheel-v1` ({class}`~softsoil_env.single_wheel_env.SingleWheelEnv`):", "",
         _signature_table(SingleWheelEnv.__init__), ""])
 
 

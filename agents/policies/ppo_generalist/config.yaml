@@ -1,4 +1,4 @@
-# PPO generalist on randomised soil (SoftSoil/LAV8x8-Randomised-v0: 1-4 soils with every
+# PPO generalist on randomised soil (SoftSoil/LAV8x8-Randomised-v1: 1-4 soils with every
 # Bekker-Wong parameter drawn per episode, 15-40 m segments, 24-32 klb, grade -5..10 deg; 1000 m, 40 s).
 #
 #   python -m agents.train --config configs/agents/ppo_generalist.yaml --out runs/ppo_generalist
@@ -14,7 +14,7 @@
 # The shipped policy is the best periodic evaluation: agents/policies/ppo_generalist is OUT/eval/best.
 # Same config, same seed, same machine: the same weights and VecNormalize statistics
 # (python -m agents.compare_runs OUT_A/eval/best OUT_B/eval/best checks it; it did, bit for bit).
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'

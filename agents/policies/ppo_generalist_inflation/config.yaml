@@ -1,5 +1,5 @@
 # PPO generalist with tire inflation control, from scratch, drive only, on randomised soil
-# (SoftSoil/LAV8x8-Randomised-v0: 1-4 soils with every Bekker-Wong parameter drawn per episode,
+# (SoftSoil/LAV8x8-Randomised-v1: 1-4 soils with every Bekker-Wong parameter drawn per episode,
 # 15-40 m segments, 24-32 klb, grade -5..10 deg).
 #
 #   python -m agents.train --config configs/agents/ppo_generalist_inflation.yaml --out runs/ppo_generalist_inflation
@@ -11,7 +11,7 @@
 # inflation control (seeds 9000-9019) this one's eval/best went further and was immobilised less
 # (331.8 m and 2 of 20, against 240.0 m and 8), so it is the one shipped, OUT/eval/best.
 # Results: README, "The generalist".
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 2e6
   policy: 'MlpPolicy'

@@ -5,12 +5,12 @@
 # Issue 13's third attempt at one controller for every soil: configs/agents/ppo_generalist_drive.yaml's
 # recipe (its reasons there: PPO with gSDE, torques 0.3..1 of full, slip penalty 2), on a task mixture
 # (softsoil.mixture) instead of Randomised alone. Of the 8 training envs, 4 run
-# SoftSoil/LAV8x8-Randomised-v0, 2 SandSlope's hill start on loose dry sand and 2 Tow's
+# SoftSoil/LAV8x8-Randomised-v1, 2 SandSlope's hill start on loose dry sand and 2 Tow's
 # sled: the two tasks where both earlier generalists failed, and which rl-zoo3's SandSlope and Tow
 # blocks, trained on them, drive. 3e6 steps: Randomised's 4 envs get 1.5e6 of them (the earlier
 # generalists had 2e6 on Randomised alone). Evaluation during training: one env of each task, 4
 # episodes each. The shipped policy is OUT/eval/best. Results: README, "The generalist".
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
@@ -42,6 +42,6 @@ softsoil:
   eval_episodes: 12          # 4 on each task of the mixture
   checkpoint_freq: 500000    # env steps over all envs
   mixture:                   # the 8 envs, in rank order; env_kwargs over the block's above
-    - {env_id: SoftSoil/LAV8x8-Randomised-v0, n_envs: 4}
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 2}
-    - {env_id: SoftSoil/LAV8x8-Tow-v0, n_envs: 2}
+    - {env_id: SoftSoil/LAV8x8-Randomised-v1, n_envs: 4}
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 2}
+    - {env_id: SoftSoil/LAV8x8-Tow-v1, n_envs: 2}

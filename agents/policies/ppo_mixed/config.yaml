@@ -15,9 +15,9 @@
 # trains the same env with plain PPO from scratch, without the cloning and with the plain MlpPolicy,
 # on hyperparameters made to fine-tune a clone; for PPO from scratch use configs/zoo/ppo.yaml:
 #
-#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-Mixed-v0 --gym-packages softsoil_env \
+#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-Mixed-v1 --gym-packages softsoil_env \
 #       -conf configs/agents/ppo_mixed.yaml --seed 3
-SoftSoil/LAV8x8-Mixed-v0:
+SoftSoil/LAV8x8-Mixed-v1:
   n_envs: 8
   n_timesteps: !!float 5e5
   policy: 'MlpPolicy'

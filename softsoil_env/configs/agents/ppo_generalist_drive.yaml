@@ -1,4 +1,4 @@
-# PPO generalist from scratch, drive only, on randomised soil (SoftSoil/LAV8x8-Randomised-v0: 1-4 soils
+# PPO generalist from scratch, drive only, on randomised soil (SoftSoil/LAV8x8-Randomised-v1: 1-4 soils
 # with every Bekker-Wong parameter drawn per episode, 15-40 m segments, 24-32 klb, grade -5..10 deg).
 #
 #   python -m agents.train --config configs/agents/ppo_generalist_drive.yaml --out runs/ppo_generalist_drive
@@ -13,7 +13,7 @@
 # validation episodes of Randomised (seeds 9000-9019, neither training's nor the benchmark's) this one's
 # eval/best went further and was immobilised less (287.5 m and 3 of 20, against 264.5 m and 7), so it
 # is the one shipped. The shipped policy is OUT/eval/best. Results: README, "The generalist".
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 2e6
   policy: 'MlpPolicy'

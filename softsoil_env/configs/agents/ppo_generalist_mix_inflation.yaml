@@ -7,14 +7,14 @@
 # Issue 13's inflation-control generalist, third attempt: configs/agents/ppo_generalist_inflation.yaml's
 # recipe (one target pressure for the vehicle, 100-350 kPa at 5 kPa/s), on a task mixture
 # (softsoil.mixture) instead of Randomised alone. Of the 8 training envs, 4 run
-# SoftSoil/LAV8x8-Randomised-v0, 2 SandSlope's hill start on loose dry sand, one from dry sand's
+# SoftSoil/LAV8x8-Randomised-v1, 2 SandSlope's hill start on loose dry sand, one from dry sand's
 # 100 kPa and one from 200 kPa (the benchmark's SandSlope + inflation start at 5 kPa/s: to climb, the policy
 # must deflate), and 2 Tow's
 # sled: the two tasks where both earlier generalists failed, and which rl-zoo3's SandSlope and Tow
 # blocks, trained on them, drive. 3e6 steps: Randomised's 4 envs get 1.5e6 of them (the earlier
 # generalists had 2e6 on Randomised alone). Evaluation during training: one env of each task, 4
 # episodes each. The shipped policy is OUT/eval/best. Results: README, "The generalist".
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
@@ -49,7 +49,7 @@ softsoil:
   eval_episodes: 12          # 4 on each task of the mixture
   checkpoint_freq: 500000    # env steps over all envs
   mixture:                   # the 8 envs, in rank order; env_kwargs over the block's above
-    - {env_id: SoftSoil/LAV8x8-Randomised-v0, n_envs: 4}
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 1}                                  # from 100 kPa
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 1, env_kwargs: {inflation_kpa: 200.0}}
-    - {env_id: SoftSoil/LAV8x8-Tow-v0, n_envs: 2}
+    - {env_id: SoftSoil/LAV8x8-Randomised-v1, n_envs: 4}
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 1}                                  # from 100 kPa
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 1, env_kwargs: {inflation_kpa: 200.0}}
+    - {env_id: SoftSoil/LAV8x8-Tow-v1, n_envs: 2}

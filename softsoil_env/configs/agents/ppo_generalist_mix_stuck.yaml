@@ -11,7 +11,7 @@
 # ppo_generalist_mix idles there in 10 of 10 validation episodes where full torque goes. 25 is about
 # the progress reward of 25 m, a few seconds of driving. The shipped policy is OUT/eval/best.
 # Results: README, "Ending immobilised made costly".
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 3e6
   policy: 'MlpPolicy'
@@ -44,6 +44,6 @@ softsoil:
   eval_episodes: 12          # 4 on each task of the mixture
   checkpoint_freq: 500000    # env steps over all envs
   mixture:                   # the 8 envs, in rank order; env_kwargs over the block's above
-    - {env_id: SoftSoil/LAV8x8-Randomised-v0, n_envs: 4}
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 2}
-    - {env_id: SoftSoil/LAV8x8-Tow-v0, n_envs: 2}
+    - {env_id: SoftSoil/LAV8x8-Randomised-v1, n_envs: 4}
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 2}
+    - {env_id: SoftSoil/LAV8x8-Tow-v1, n_envs: 2}

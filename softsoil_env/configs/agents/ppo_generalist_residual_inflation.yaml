@@ -8,7 +8,7 @@
 # vehicle as a ninth action (100-350 kPa at the default, published 0.7 kPa/s), on the inflation schedule
 # (the baseline that slip-controls the torques and deflates to 100 kPa when the wheels sink or
 # slip, inflates to 350 kPa on firm going): its action is clip(a_schedule + 0.5 a_net, -1, 1), the
-# pressure action included. Of the 8 envs, 3 run SoftSoil/LAV8x8-Randomised-v0, 3 SandSlope's hill
+# pressure action included. Of the 8 envs, 3 run SoftSoil/LAV8x8-Randomised-v1, 3 SandSlope's hill
 # start, from 100, 138 (the benchmark's start) and 150 kPa, and 2 Tow's sled; 1e6 steps. Evaluation during training: one
 # env of each part, 3 episodes each. The shipped policy is OUT/eval/best. Results: README,
 # "The generalist".
@@ -24,7 +24,7 @@
 # bounded_mean: the plain MlpPolicy's mean ran past
 # the action limits within 500,000 steps (residuals of -1 and +1 on the two wheels of one axle:
 # one braking, one driving), where no gradient brings it back.
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   n_envs: 8
   n_timesteps: !!float 1e6
   policy: 'MlpPolicy'
@@ -60,8 +60,8 @@ softsoil:
     base: inflation_schedule
     scale: 0.5
   mixture:                   # the 8 envs, in rank order; env_kwargs over the block's above
-    - {env_id: SoftSoil/LAV8x8-Randomised-v0, n_envs: 3}
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 1}                                  # from 100 kPa
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 1, env_kwargs: {inflation_kpa: 138.0}}
-    - {env_id: SoftSoil/LAV8x8-SandSlope-v0, n_envs: 1, env_kwargs: {inflation_kpa: 150.0}}
-    - {env_id: SoftSoil/LAV8x8-Tow-v0, n_envs: 2}
+    - {env_id: SoftSoil/LAV8x8-Randomised-v1, n_envs: 3}
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 1}                                  # from 100 kPa
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 1, env_kwargs: {inflation_kpa: 138.0}}
+    - {env_id: SoftSoil/LAV8x8-SandSlope-v1, n_envs: 1, env_kwargs: {inflation_kpa: 150.0}}
+    - {env_id: SoftSoil/LAV8x8-Tow-v1, n_envs: 2}

@@ -5,12 +5,12 @@
 # rl-zoo3 layout (the top-level key is the env id, its env kwargs under `env_kwargs`, where rl-zoo3
 # reads them; rl-zoo3 ignores the `softsoil:` block):
 #
-#   python -m rl_zoo3.train --algo sac --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \
+#   python -m rl_zoo3.train --algo sac --env SoftSoil/LAV8x8-DrySand-v1 --gym-packages softsoil_env \
 #       -conf configs/agents/sac_dry_sand.yaml --seed 4
 #
 # Starting point: rl-zoo3's SAC settings for continuous control (Pendulum/BipedalWalker family).
 # Slower per env step than PPO on a CPU (a gradient step per transition).
-SoftSoil/LAV8x8-DrySand-v0:
+SoftSoil/LAV8x8-DrySand-v1:
   n_envs: 4
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'

@@ -1,4 +1,4 @@
-# Randomisation preset: the soil, weight, grade and segment layout of SoftSoil/LAV8x8-Randomised-v0,
+# Randomisation preset: the soil, weight, grade and segment layout of SoftSoil/LAV8x8-Randomised-v1,
 # drawn per episode (softsoil_env.params.Randomisation, docs/model.md sec. 1).
 # Units are in the key names, as in the terrain presets (configs/terrains/*.yaml); the loader
 # converts to SI. Every soil key is a distribution {dist: uniform | log_uniform, low, high}
@@ -43,10 +43,10 @@ reload_loss: {dist: uniform, low: 0.10, high: 0.25}           # [-]
 # Gross vehicle weight: the reference paper's 24, 28 and 32 klb.
 gvw_klb: [24, 32]
 # Grade of the whole course (a slope from behind the start to past the end), positive
-# uphill: 5 deg downhill .. the 10 deg of SandSlope-v0's steepest draw (near dry sand's
+# uphill: 5 deg downhill .. the 10 deg of SandSlope-v1's steepest draw (near dry sand's
 # traction limit); inside the env's -15..15 deg.
 grade_deg: [-5, 10]
-# Segment lengths: the env's default segment_length (Mixed-v0's), 15..40 m.
+# Segment lengths: the env's default segment_length (Mixed-v1's), 15..40 m.
 segment_length_m: [15, 40]
-# Distinct soils per course: a uniform course .. the four soils of Mixed-v0.
+# Distinct soils per course: a uniform course .. the four soils of Mixed-v1.
 soils_per_course: [1, 4]

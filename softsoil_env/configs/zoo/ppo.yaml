@@ -2,7 +2,7 @@
 # hyperparams/ppo.yml layout: one block per env id, each with its env kwargs under `env_kwargs`,
 # where rl-zoo3 reads them):
 #
-#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v0 --gym-packages softsoil_env \
+#   python -m rl_zoo3.train --algo ppo --env SoftSoil/LAV8x8-DrySand-v1 --gym-packages softsoil_env \
 #       -conf configs/zoo/ppo.yaml --seed 1 -f runs/zoo --num-threads 1
 #
 # Give no --env-kwargs: rl-zoo3 then replaces a block's `env_kwargs` as a whole with the command
@@ -25,7 +25,7 @@
 
 # The first block is shared by the others (YAML merge keys, `<<: *ppo`; a block's own keys override it,
 # `env_kwargs` as a whole).
-SoftSoil/LAV8x8-v0: &ppo
+SoftSoil/LAV8x8-v1: &ppo
   n_envs: 8
   n_timesteps: !!float 2e5   # 200 000 steps: 2-3 min on 2 cores
   policy: 'MlpPolicy'
@@ -49,36 +49,36 @@ SoftSoil/LAV8x8-v0: &ppo
     slip_weight: 2.0         # per unit of the mean over wheels of the slip beyond 0.2, per step
     energy_weight: 0.0       # distance and slip only
 
-SoftSoil/LAV8x8-DrySand-v0:
+SoftSoil/LAV8x8-DrySand-v1:
   <<: *ppo
-SoftSoil/LAV8x8-LeanClay-v0:
+SoftSoil/LAV8x8-LeanClay-v1:
   <<: *ppo
-SoftSoil/LAV8x8-Mixed-v0:
+SoftSoil/LAV8x8-Mixed-v1:
   <<: *ppo
   n_timesteps: !!float 4e5   # segments drawn at each reset
-SoftSoil/LAV8x8-MixedEval-v0:
+SoftSoil/LAV8x8-MixedEval-v1:
   <<: *ppo
   n_timesteps: !!float 4e5
-SoftSoil/LAV8x8-Randomised-v0:
+SoftSoil/LAV8x8-Randomised-v1:
   <<: *ppo
   n_timesteps: !!float 1e6   # a new soil, weight and grade every episode
 # The two 60-s tasks set their own stuck_min_time (10 s). On the grade and under the sled no torque
 # below half of full moves the vehicle (constant 0.2, 0.35, 0.5: 0.0-0.3 m, immobilised at 10 s; 0.7
 # climbs and pulls), so their actions span 0.3..1 of full torque: the zero action asks for 0.65. With
 # 0..1, Tow's policy was immobilised in 8 of 10 episodes and SandSlope's reached the crest in 6 (README).
-SoftSoil/LAV8x8-SandSlope-v0:
+SoftSoil/LAV8x8-SandSlope-v1:
   <<: *ppo
   n_timesteps: !!float 3e5
   env_kwargs: &load_limited
     torque_range: [0.3, 1.0] # [fraction of max_torque]
     slip_weight: 2.0
     energy_weight: 0.0
-SoftSoil/LAV8x8-Tow-v0:
+SoftSoil/LAV8x8-Tow-v1:
   <<: *ppo
   n_timesteps: !!float 6e5
   env_kwargs: *load_limited
 # The rig: one wheel (no stuck_min_time), 1 action, 6 observations.
-SoftSoil/SingleWheel-v0:
+SoftSoil/SingleWheel-v1:
   <<: *ppo
   env_kwargs:
     torque_range: [0.0, 1.0]

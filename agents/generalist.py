@@ -1,0 +1,464 @@
+"""The learned traction controller: a network that reads the observation history and sets the
+slip targets of a per-wheel PI loop (and, with inflation control, the tire pressures).
+
+Why this structure (``docs/experiments.md`` has the measurements): the classical controllers
+each win where the others lose. Full torque (``constant``) goes furthest on cohesive soils that
+need high slip to move the vehicle (heavy clay: 0.5 of the episodes go, against none for the
+slip controllers) and digs in on a sand slope; the slip controllers climb the slope and pull
+the sled and stall in the clay. What tells the two apart is the soil's answer to torque over
+a second or two (does the sinkage grow as the wheels slip?), which one observation does not
+hold. The network sees the last ``history`` control steps and chooses, every step, the target
+slip of each axle between :data:`SLIP_RANGE`'s ends: near 0.1 it is the slip controller, at 1
+the PI saturates and it is full torque. The inner loop is :class:`agents.baselines.SlipControlPolicy`'s
+PI, gains, feed-forward and anti-windup included (:class:`BatchedSlipPI` is its arithmetic over a
+batch, the same numbers bit for bit: ``tests/test_generalist.py``).
+
+``control="torque"`` drops the PI: the network's actions are the axles' torque fractions
+themselves (the comparison of ``docs/experiments.md``).
+
+A trained policy is a directory with ``agent.pt`` (the networks' weights and the feature
+normalisation, tensors and plain data only: loaded with ``torch.load(weights_only=True)``),
+``meta.json`` (``algo: "generalist"``, the :class:`GeneralistSpec`, what trained it) and the
+config; :func:`load_generalist` makes it an :mod:`agents.evaluate` policy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import torch
+from torch import nn
+
+from softsoil_env import privileged as pv
+from softsoil_env.layout import N_AXLES, N_WHEELS
+from softsoil_env.spec import torque_action_map
+from softsoil_env.task import vehicle_layout
+
+from .baselines import Action, EnvSpec, SlipControlParams
+from .common import GENERALIST_ALGO, AgentError
+
+FloatArray = npt.NDArray[np.float64]
+
+__all__ = ["GENERALIST_ALGO", "ActorCritic", "BatchedSlipPI", "Controller", "Features", "GeneralistPolicy",
+           "GeneralistSpec", "load_agent", "load_generalist", "save_agent"]
+AGENT_FILE = "agent.pt"
+CONTROLS = ("setpoint", "torque")
+ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+SLIP_RANGE = (0.02, 1.0)
+"""The target slips [-] that the setpoint actions -1 and 1 ask for, log-linear between (action 0: 0.14)."""
+PRESSURE_RANGE_KPA = (60.0, 400.0)
+"""The tire pressures [kPa] that the pressure actions -1 and 1 ask for: the env's accepted range; each
+env's own ``inflation_range_kpa`` then clips the target."""
+DISPLACEMENT_STEPS = 60
+"""The window of the displacement feature [control steps]: the env's immobilisation test's 3 s at 20 Hz."""
+AXLE_WHEELS = np.repeat(np.arange(N_AXLES), 2)
+"""The axle of each wheel (wheel ``2 * axle + side``)."""
+
+
+@dataclass(frozen=True)
+class GeneralistSpec:
+    """What a generalist policy is: its control structure, inputs and networks (plain data, in ``meta.json``)."""
+
+    control: str = "setpoint"
+    """``setpoint``: the actions set each axle's target slip for the PI; ``torque``: its torque fraction."""
+    inflation: bool = False
+    """Four more actions, each axle's target pressure (and the pressures in the observation)."""
+    history: int = 24
+    """Control steps of history the network sees (the latest included)."""
+    net_arch: tuple[int, ...] = (256, 256)
+    activation: str = "tanh"
+    privileged_critic: bool = True
+    """The critic also sees the episode's hidden parameters (:mod:`softsoil_env.privileged`); the actor never."""
+    log_std_init: float = -1.0
+
+    def __post_init__(self) -> None:
+        if self.control not in CONTROLS:
+            raise AgentError(f"control = {self.control!r}: expected one of {list(CONTROLS)}")
+        if not isinstance(self.inflation, bool) or not isinstance(self.privileged_critic, bool):
+            raise AgentError("inflation and privileged_critic: expected true or false")
+        if isinstance(self.history, bool) or not isinstance(self.history, int) or not 1 <= self.history <= 200:
+            raise AgentError(f"history = {self.history!r}: expected a whole number of control steps in 1..200")
+        if not self.net_arch or any(isinstance(h, bool) or not isinstance(h, int) or not 1 <= h <= 4096
+                                    for h in self.net_arch):
+            raise AgentError(f"net_arch = {list(self.net_arch)!r}: expected a list of layer widths in 1..4096")
+        if self.activation not in ACTIVATIONS:
+            raise AgentError(f"activation = {self.activation!r}: expected one of {sorted(ACTIVATIONS)}")
+        if not (isinstance(self.log_std_init, (int, float)) and -5.0 <= self.log_std_init <= 1.0):
+            raise AgentError(f"log_std_init = {self.log_std_init!r}: expected -5..1")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> GeneralistSpec:
+        """From ``meta.json`` or a config's mapping (``net_arch`` a list).
+
+        Raises:
+            AgentError: an unknown key or a bad value.
+        """
+        allowed = {f for f in cls.__dataclass_fields__}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise AgentError(f"generalist spec: unknown key(s) {unknown}; expected any of {sorted(allowed)}")
+        kw = dict(data)
+        if "net_arch" in kw:
+            kw["net_arch"] = tuple(kw["net_arch"]) if isinstance(kw["net_arch"], (list, tuple)) else kw["net_arch"]
+        return cls(**kw)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "net_arch": list(self.net_arch)}
+
+    @property
+    def n_obs(self) -> int:
+        """The env's observation size (43, or 51 with the pressures)."""
+        return sum(e.size for e in vehicle_layout(self.inflation))
+
+    @property
+    def n_actions(self) -> int:
+        """The network's actions: one per axle, and one pressure per axle with inflation."""
+        return N_AXLES * (2 if self.inflation else 1)
+
+    @property
+    def compact_size(self) -> int:
+        """Entries per step of the history (:meth:`Features.compact`)."""
+        return 4 * N_AXLES + 3 + (N_AXLES if self.inflation else 0) + N_AXLES + self.n_actions
+
+    @property
+    def n_features(self) -> int:
+        """The actor's input: the latest observation, the history, the episode's time and displacement."""
+        return self.n_obs + self.history * self.compact_size + 2
+
+
+# --------------------------------------------------------------------------- features
+
+
+class Features:
+    """The network's input for a batch of ``n`` episodes: the latest observation, the last
+    ``history`` compact steps (:meth:`compact`; zeros before the episode's first), the episode's
+    time [min] and the hull's displacement over the last :data:`DISPLACEMENT_STEPS` steps [m].
+
+    Built only from what the policy itself sees and did (observations, its commands), so that
+    it is the same in training and on any env."""
+
+    def __init__(self, spec: GeneralistSpec, n: int, control_dt: float) -> None:
+        self.spec = spec
+        self.n = n
+        self.dt = control_dt
+        self.layout = {e.name: e for e in vehicle_layout(spec.inflation)}
+        self._index = self._indices()
+        self.hist = np.zeros((n, spec.history, spec.compact_size))
+        self.obs = np.zeros((n, spec.n_obs))
+        self.steps = np.zeros(n)
+        self.disp = np.zeros((n, DISPLACEMENT_STEPS))
+
+    def _indices(self) -> dict[str, int]:
+        start, out = 0, {}
+        for e in vehicle_layout(self.spec.inflation):
+            out[e.name] = start
+            start += e.size
+        return out
+
+    def compact(self, obs: FloatArray, torque: FloatArray, action: FloatArray) -> FloatArray:
+        """One step's compact entries per episode: the axles' mean slip, sinkage, wheel speed less the
+        hull's and load ratio, the hull's speed, pitch and pitch rate, (the axles' pressures [MPa]), the
+        axles' torque commands [fraction] and the network's last actions."""
+        i = self._index
+        v = obs[:, i["hull_speed"]]
+
+        def axle(name: str) -> FloatArray:
+            block = obs[:, i[name]:i[name] + N_WHEELS]
+            return 0.5 * (block[:, 0::2] + block[:, 1::2])
+
+        parts = [axle("slip"), axle("sinkage"), axle("wheel_speed") - v[:, None], axle("load_ratio"),
+                 obs[:, [i["hull_speed"], i["pitch"], i["pitch_rate"]]]]
+        if self.spec.inflation:
+            parts.append(axle("inflation"))
+        parts += [0.5 * (torque[:, 0::2] + torque[:, 1::2]), action]
+        return np.concatenate(parts, axis=1)
+
+    def reset(self, idx: npt.NDArray[np.intp], obs: FloatArray) -> None:
+        """Start the episodes ``idx`` at their first observation (no command yet)."""
+        self.hist[idx] = 0.0
+        self.disp[idx] = 0.0
+        self.steps[idx] = 0.0
+        self._push(idx, obs, np.zeros((len(idx), N_WHEELS)), np.zeros((len(idx), self.spec.n_actions)))
+
+    def push(self, idx: npt.NDArray[np.intp], obs: FloatArray, torque: FloatArray, action: FloatArray) -> None:
+        """The episodes ``idx`` took a step with the torque fractions ``torque`` (per wheel) chosen by the
+        network's ``action`` and observe ``obs``."""
+        self.steps[idx] += 1.0
+        self._push(idx, obs, torque, action)
+
+    def _push(self, idx: npt.NDArray[np.intp], obs: FloatArray, torque: FloatArray, action: FloatArray) -> None:
+        o = np.asarray(obs, dtype=np.float64)
+        self.hist[idx, :-1] = self.hist[idx, 1:]
+        self.hist[idx, -1] = self.compact(o, torque, action)
+        self.disp[idx, :-1] = self.disp[idx, 1:]
+        self.disp[idx, -1] = o[:, self._index["hull_speed"]] * self.dt
+        self.obs[idx] = o
+
+    def features(self) -> FloatArray:
+        """The network's input per episode, shape ``(n, spec.n_features)``."""
+        return np.concatenate([self.obs, self.hist.reshape(self.n, -1), (self.steps * self.dt / 60.0)[:, None],
+                               self.disp.sum(axis=1)[:, None]], axis=1)
+
+
+def privileged_features(values: FloatArray) -> FloatArray:
+    """The critic's view of the privileged vector (:mod:`softsoil_env.privileged`): ``sign(x) log(1 + |x|)``
+    of each entry, so that moduli spanning decades become comparable numbers (normalised after)."""
+    v = np.asarray(values, dtype=np.float64)
+    return np.sign(v) * np.log1p(np.abs(v))
+
+
+# --------------------------------------------------------------------------- the inner loop
+
+
+class BatchedSlipPI:
+    """:class:`agents.baselines.SlipControlPolicy`'s PI on every wheel of ``n`` episodes, per-wheel targets.
+
+    The same arithmetic in the same order as :meth:`SlipControlPolicy.track
+    <agents.baselines.SlipControlPolicy.track>` on an env with one action per wheel (float64, the
+    applied torque read back for the anti-windup), so that a fixed target gives that baseline's
+    torques bit for bit."""
+
+    def __init__(self, n: int, control_dt: float, max_torque: float,
+                 params: SlipControlParams | None = None) -> None:
+        self.params = params or SlipControlParams()
+        self.dt = control_dt
+        self.max_torque = max_torque
+        self.integral = np.zeros((n, N_WHEELS))
+        self.v_prev = np.zeros((n, N_WHEELS))
+        self.u_prev = np.zeros((n, N_WHEELS))
+        self.started = np.zeros(n, dtype=bool)
+
+    def reset(self, idx: npt.NDArray[np.intp]) -> None:
+        """Zero the integrators of the episodes ``idx`` (their episodes begin)."""
+        self.integral[idx] = 0.0
+        self.v_prev[idx] = 0.0
+        self.u_prev[idx] = 0.0
+        self.started[idx] = False
+
+    def track(self, slip: FloatArray, applied_torque_nm: FloatArray | None, target: FloatArray) -> FloatArray:
+        """One PI step of every wheel towards ``target`` (shape ``(n, 8)``) from the observed ``slip`` and the
+        torque [N m] the env applied at the last step; returns the torque fractions in ``[u_min, u_max]``."""
+        p, dt = self.params, self.dt
+        error = target - np.asarray(slip, dtype=np.float64)
+        u_sat = self.u_prev
+        if p.use_applied_torque and applied_torque_nm is not None:
+            u_sat = np.asarray(applied_torque_nm, dtype=np.float64) / self.max_torque
+        tracking = 0.0 if math.isinf(p.tracking_time) else 1.0 / p.tracking_time
+        with_prev = self.integral + dt * (p.ki * error + tracking * (u_sat - self.v_prev))
+        fresh = self.integral + dt * p.ki * error
+        self.integral = np.where(self.started[:, None], with_prev, fresh)
+        v = p.feedforward + p.kp * error + self.integral
+        u = np.clip(v, p.u_min, p.u_max)
+        self.v_prev, self.u_prev = v, u
+        self.started[:] = True
+        return u
+
+
+def slip_targets(action: FloatArray) -> FloatArray:
+    """Per-wheel target slips [-] of the setpoint actions (one per axle, in [-1, 1]), log-linear on
+    :data:`SLIP_RANGE`."""
+    lo, hi = math.log(SLIP_RANGE[0]), math.log(SLIP_RANGE[1])
+    a = np.clip(action[:, :N_AXLES], -1.0, 1.0)
+    return np.exp(lo + 0.5 * (a + 1.0) * (hi - lo))[:, AXLE_WHEELS]
+
+
+def env_torque_actions(fraction: FloatArray, torque_range: tuple[float, float]) -> FloatArray:
+    """The env's torque actions that ask for the torque ``fraction`` of ``max_torque`` on an env of
+    ``torque_range`` (as :class:`agents.baselines.TorqueRemap` maps a baseline's), in float32 as a policy returns."""
+    u = np.asarray(fraction, dtype=np.float32).astype(np.float64)
+    ce, he = torque_action_map(torque_range)
+    return np.clip((u - ce) / he, -1.0, 1.0).astype(np.float32)
+
+
+def env_pressure_actions(action: FloatArray, inflation_range_pa: tuple[float, float]) -> FloatArray:
+    """The env's inflation actions for the network's pressure actions (in [-1, 1] over
+    :data:`PRESSURE_RANGE_KPA`) on an env whose inflation actions span ``inflation_range_pa``."""
+    lo, hi = (v * 1e3 for v in PRESSURE_RANGE_KPA)
+    target = lo + 0.5 * (np.clip(action, -1.0, 1.0) + 1.0) * (hi - lo)
+    e_lo, e_hi = inflation_range_pa
+    return np.clip(2.0 * (target - e_lo) / (e_hi - e_lo) - 1.0, -1.0, 1.0).astype(np.float32)
+
+
+class Controller:
+    """Features, inner loop and the mapping to env actions for ``n`` episodes of one env kind: what turns
+    the network's actions into the env's, the same in training (``n`` sub-envs) and evaluation (one)."""
+
+    def __init__(self, spec: GeneralistSpec, n: int, env: EnvSpec) -> None:
+        if env.n_actions != N_WHEELS:
+            raise AgentError(f"generalist: the env has {env.n_actions} torque actions; expected {N_WHEELS} "
+                             "(action_mode='per_wheel')")
+        if spec.inflation and env.n_inflation not in (1, N_AXLES):
+            raise AgentError("generalist with inflation: the env has no inflation actions (inflation_control=True)")
+        if not spec.inflation and env.n_inflation:
+            raise AgentError("generalist without inflation: the env has inflation actions")
+        self.spec, self.env = spec, env
+        self.features = Features(spec, n, env.control_dt)
+        self.pi = BatchedSlipPI(n, env.control_dt, env.max_torque)
+        self.torque = np.zeros((n, N_WHEELS))
+
+    def reset(self, idx: npt.NDArray[np.intp], obs: FloatArray) -> None:
+        self.features.reset(idx, obs)
+        self.pi.reset(idx)
+
+    def act(self, action: FloatArray, obs: FloatArray, applied_torque_nm: FloatArray | None) -> FloatArray:
+        """The env actions of the network's ``action`` (rows of :attr:`GeneralistSpec.n_actions`) at ``obs``."""
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        if self.spec.control == "setpoint":
+            self.torque = self.pi.track(obs[:, :N_WHEELS], applied_torque_nm, slip_targets(a))
+        else:
+            self.torque = 0.5 * (a[:, :N_AXLES] + 1.0)[:, AXLE_WHEELS]
+        out = env_torque_actions(self.torque, self.env.torque_range)
+        if self.spec.inflation:
+            press = env_pressure_actions(a[:, N_AXLES:], self.env.inflation_range)
+            if self.env.n_inflation == 1:
+                press = press.mean(axis=1, keepdims=True).astype(np.float32)
+            out = np.concatenate([out, press], axis=1)
+        return out
+
+
+# --------------------------------------------------------------------------- networks
+
+
+def mlp(n_in: int, arch: Sequence[int], n_out: int, activation: str, out_std: float) -> nn.Sequential:
+    """An MLP with orthogonal initialisation (gain sqrt 2 inside, ``out_std`` on the last layer)."""
+    layers: list[nn.Module] = []
+    width = n_in
+    for h in arch:
+        lin = nn.Linear(width, h)
+        nn.init.orthogonal_(lin.weight, math.sqrt(2.0))
+        nn.init.zeros_(lin.bias)
+        layers += [lin, ACTIVATIONS[activation]()]
+        width = h
+    last = nn.Linear(width, n_out)
+    nn.init.orthogonal_(last.weight, out_std)
+    nn.init.zeros_(last.bias)
+    return nn.Sequential(*layers, last)
+
+
+class RunningNorm(nn.Module):
+    """A running mean and variance of inputs (Chan's parallel update, as Gymnasium's ``RunningMeanStd``),
+    as buffers so that they save and load with the weights; :meth:`forward` normalises and clips to ±10."""
+
+    def __init__(self, size: int) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
+        self.register_buffer("var", torch.ones(size, dtype=torch.float64))
+        self.register_buffer("count", torch.tensor(1e-4, dtype=torch.float64))
+
+    def update(self, x: FloatArray) -> None:
+        x = np.asarray(x, dtype=np.float64)
+        b_mean, b_var, b_n = x.mean(axis=0), x.var(axis=0), x.shape[0]
+        mean, var, n = self.mean.numpy(), self.var.numpy(), float(self.count)
+        delta, tot = b_mean - mean, n + b_n
+        new_mean = mean + delta * b_n / tot
+        m2 = var * n + b_var * b_n + delta ** 2 * n * b_n / tot
+        self.mean.copy_(torch.as_tensor(new_mean))
+        self.var.copy_(torch.as_tensor(m2 / tot))
+        self.count.fill_(tot)
+
+    def forward(self, x: FloatArray) -> torch.Tensor:
+        z = (np.asarray(x, dtype=np.float64) - self.mean.numpy()) / np.sqrt(self.var.numpy() + 1e-8)
+        return torch.as_tensor(np.clip(z, -10.0, 10.0), dtype=torch.float32)
+
+
+class ActorCritic(nn.Module):
+    """The actor (features -> tanh-bounded Gaussian mean, a learnt state-independent std) and the critic
+    (features, and with a privileged critic the transformed hidden parameters, -> value), each with its
+    input normalisation."""
+
+    def __init__(self, spec: GeneralistSpec) -> None:
+        super().__init__()
+        self.spec = spec
+        n_crit = spec.n_features + (pv.SIZE if spec.privileged_critic else 0)
+        self.actor_norm = RunningNorm(spec.n_features)
+        self.critic_norm = RunningNorm(n_crit)
+        self.actor = mlp(spec.n_features, spec.net_arch, spec.n_actions, spec.activation, 0.01)
+        self.critic = mlp(n_crit, spec.net_arch, 1, spec.activation, 1.0)
+        self.log_std = nn.Parameter(torch.full((spec.n_actions,), float(spec.log_std_init)))
+
+    def mean(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.actor(x))
+
+    def dist(self, x: torch.Tensor) -> torch.distributions.Normal:
+        mu = self.mean(x)
+        return torch.distributions.Normal(mu, self.log_std.exp().expand_as(mu))
+
+    def value(self, x: torch.Tensor) -> torch.Tensor:
+        return self.critic(x).squeeze(-1)
+
+
+# --------------------------------------------------------------------------- the policy
+
+
+class GeneralistPolicy:
+    """A trained generalist as an :mod:`agents.evaluate` policy (``reset``, ``act(obs, info)``): the
+    deterministic action (the Gaussian's mean) through :class:`Controller` on one env.
+
+    Reads of ``info`` only ``torque_Nm`` (the torque the env applied, as the slip controller's
+    anti-windup does); never the privileged parameters."""
+
+    def __init__(self, net: ActorCritic, env: EnvSpec, name: str) -> None:
+        self.net = net
+        self.spec = net.spec
+        self.env = env
+        self.name = name
+        self.ctrl = Controller(self.spec, 1, env)
+        self._started = False
+        self._last_action = np.zeros((1, self.spec.n_actions))
+
+    def reset(self, seed: int | None = None) -> None:
+        self._started = False
+
+    def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
+        o = np.asarray(obs, dtype=np.float64).reshape(1, -1)
+        if o.shape[1] != self.spec.n_obs:
+            raise AgentError(f"policy {self.name!r}: observation of {o.shape[1]} entries; expected {self.spec.n_obs}")
+        idx = np.zeros(1, dtype=np.intp)
+        if not self._started:
+            self.ctrl.reset(idx, o)
+            self._started = True
+            applied = None
+        else:
+            self.ctrl.features.push(idx, o, self.ctrl.torque, self._last_action)
+            applied = np.asarray(info["torque_Nm"], dtype=np.float64).reshape(1, -1) if "torque_Nm" in info else None
+        with torch.no_grad():
+            a = self.net.mean(self.net.actor_norm(self.ctrl.features.features())).numpy().astype(np.float64)
+        self._last_action = a
+        return self.ctrl.act(a, o, applied)[0]
+
+
+def save_agent(path: Path, net: ActorCritic) -> None:
+    """``agent.pt``: the spec (a plain dict) and the state dict (weights and normalisation buffers)."""
+    torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, path)
+
+
+def load_agent(path: Path) -> ActorCritic:
+    """The :class:`ActorCritic` saved in ``path`` (:func:`save_agent`), without unpickling any class.
+
+    Raises:
+        AgentError: missing, unreadable or of another layout.
+    """
+    if not path.is_file():
+        raise AgentError(f"policy {str(path.parent)!r}: missing {path.name} (written by agents.train_generalist)")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+        net = ActorCritic(GeneralistSpec.from_dict(data["spec"]))
+        net.load_state_dict(data["state_dict"])
+    except AgentError:
+        raise
+    except Exception as err:
+        raise AgentError(f"policy {str(path.parent)!r}: cannot load {path.name} ({type(err).__name__}: {err})") \
+            from None
+    net.eval()
+    return net
+
+
+def load_generalist(folder: Path, env_spec: EnvSpec, name: str) -> GeneralistPolicy:
+    """The generalist policy in ``folder`` for an env of ``env_spec`` (:class:`Controller` checks its actions)."""
+    return GeneralistPolicy(load_agent(folder / AGENT_FILE), env_spec, name)

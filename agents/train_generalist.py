@@ -1,0 +1,617 @@
+"""Train a generalist traction controller (:mod:`agents.generalist`) with PPO over the whole range.
+
+::
+
+    python -m agents.train_generalist --config configs/agents/generalist.yaml --out runs/generalist
+    python -m agents.train_generalist --resume --out runs/generalist              # continue a stopped run
+    python -m agents.train_generalist --resume --out runs/generalist --total-timesteps 20000000
+
+The envs are :mod:`agents.task_mix`'s groups of native batched envs (``gym.make_vec``, same-step
+autoreset, ``privileged=True`` for the critic), redrawn every ``mix.regroup_every`` updates; a
+rollout cut by a redraw bootstraps each episode from the critic's value, as a time limit does.
+PPO is CleanRL's (clipped surrogate, GAE, advantage normalisation per minibatch, the learning
+rate annealed to 0), on :class:`agents.generalist.ActorCritic`: the actor sees the policy's
+features (the observation history, :class:`agents.generalist.Features`), the critic those and the
+episode's hidden parameters (an asymmetric critic). Rewards are scaled by the running standard
+deviation of the discounted return (Gymnasium's ``NormalizeReward``); the features are normalised
+by running statistics saved with the weights.
+
+The config (``configs/agents/generalist.yaml``) is plain data: ``spec`` (:class:`GeneralistSpec`),
+``mix`` (:class:`agents.task_mix.MixSettings`, the reward settings in its ``env_kwargs``), ``ppo``
+(:class:`PPOSettings`), ``seed``, ``total_timesteps`` (env steps over all sub-envs) and
+``checkpoint_every`` (updates). The same config and seed give the same ``agent.pt``, bit for bit,
+on the same machine and library versions (one torch thread; every generator seeded).
+
+Writes into ``OUT`` (each file atomically): ``agent.pt`` (weights and normalisation, plain data),
+``meta.json`` (algorithm, spec, config, steps, wall time, steps/s, versions, ``interrupted``),
+``config.yaml``, ``progress.csv`` (per update: steps, wall time, per family the episodes ended,
+their mean distance, goal and immobilised rates; losses), ``resume_state.pt`` and
+``checkpoints/agent_<steps>.pt``. ``OUT`` must be empty or new unless ``--resume`` or
+``--overwrite`` (moved aside). SIGINT and SIGTERM stop at the next env step: the rollout in
+progress is dropped and the files describe the last completed update (exit code 128 + the
+signal's number); ``--resume`` continues from there with new episodes (the groups redrawn).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import copy
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+import torch
+import yaml
+from torch import nn
+
+import softsoil_env
+from softsoil_env import privileged as pv
+from softsoil_env.params import ParameterError
+
+from .baselines import EnvSpec
+from .common import (
+    META_FILE,
+    AgentError,
+    CliParser,
+    GracefulStop,
+    atomic_open,
+    atomic_write_json,
+    atomic_write_text,
+    check_run_dir,
+    cli_error,
+    command_name,
+    move_aside,
+    read_yaml_file,
+    stop_exit_code,
+)
+from .generalist import AGENT_FILE, GENERALIST_ALGO, ActorCritic, Controller, GeneralistSpec, privileged_features
+from .reports import write_csv
+from .task_mix import FAMILIES, Group, MixSettings, describe, draw_groups
+
+PROG = "train_generalist"
+RESUME_FILE, PROGRESS_FILE, CONFIG_FILE = "resume_state.pt", "progress.csv", "config.yaml"
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PPOSettings:
+    """PPO's hyperparameters (CleanRL's names)."""
+
+    learning_rate: float = 3e-4
+    num_steps: int = 128
+    """Steps per sub-env per update."""
+    num_minibatches: int = 8
+    update_epochs: int = 5
+    gamma: float = 0.995
+    gae_lambda: float = 0.95
+    clip_coef: float = 0.2
+    ent_coef: float = 0.0
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float | None = None
+    """Stop an update's epochs once the approximate KL passes this (``None``: never)."""
+
+    def __post_init__(self) -> None:
+        for name in ("num_steps", "num_minibatches", "update_epochs"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 100_000:
+                raise AgentError(f"ppo.{name} = {v!r}: expected a whole number >= 1")
+        for name, lo, hi in (("learning_rate", 0.0, 1.0), ("gamma", 0.0, 1.0), ("gae_lambda", 0.0, 1.0),
+                             ("clip_coef", 0.0, 10.0), ("ent_coef", 0.0, 10.0), ("vf_coef", 0.0, 100.0),
+                             ("max_grad_norm", 0.0, 1e3)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo <= v <= hi):
+                raise AgentError(f"ppo.{name} = {v!r}: expected a number in [{lo:g}, {hi:g}]")
+        if self.target_kl is not None and not (isinstance(self.target_kl, (int, float)) and self.target_kl > 0):
+            raise AgentError(f"ppo.target_kl = {self.target_kl!r}: expected a number > 0 or null")
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """A whole training config (``configs/agents/generalist*.yaml``)."""
+
+    spec: GeneralistSpec
+    mix: MixSettings
+    ppo: PPOSettings
+    seed: int = 1
+    total_timesteps: int = 10_000_000
+    checkpoint_every: int = 50
+    """Updates between two checkpoints (0: none)."""
+
+    @property
+    def n_envs(self) -> int:
+        return self.mix.groups * self.mix.envs_per_group
+
+    @property
+    def batch_size(self) -> int:
+        return self.n_envs * self.ppo.num_steps
+
+    @property
+    def num_iterations(self) -> int:
+        return max(1, self.total_timesteps // self.batch_size)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"spec": self.spec.as_dict(), "mix": self.mix.as_dict(), "ppo": asdict(self.ppo), "seed": self.seed,
+                "total_timesteps": self.total_timesteps, "checkpoint_every": self.checkpoint_every}
+
+
+TOP_KEYS = ("spec", "mix", "ppo", "seed", "total_timesteps", "checkpoint_every")
+
+
+def settings_from_dict(data: Any, where: str = "config") -> TrainSettings:
+    """A :class:`TrainSettings` from a config's mapping, every key checked.
+
+    Raises:
+        AgentError: an unknown key or a bad value, named.
+    """
+    if not isinstance(data, Mapping):
+        raise AgentError(f"{where}: expected a mapping with keys {list(TOP_KEYS)}")
+    unknown = sorted(set(data) - set(TOP_KEYS))
+    if unknown:
+        raise AgentError(f"{where}: unknown key(s) {unknown}; expected any of {list(TOP_KEYS)}")
+    try:
+        spec = GeneralistSpec.from_dict(data.get("spec") or {})
+        mix = MixSettings.from_dict({**(data.get("mix") or {}), "inflation": spec.inflation})
+        ppo_raw = dict(data.get("ppo") or {})
+        bad = sorted(set(ppo_raw) - set(PPOSettings.__dataclass_fields__))
+        if bad:
+            raise AgentError(f"ppo: unknown key(s) {bad}; expected any of {sorted(PPOSettings.__dataclass_fields__)}")
+        ppo = PPOSettings(**ppo_raw)
+    except AgentError as err:
+        raise AgentError(f"{where}: {err}") from None
+    except TypeError as err:
+        raise AgentError(f"{where}: {err}") from None
+    out = TrainSettings(spec, mix, ppo, **{k: data[k] for k in ("seed", "total_timesteps", "checkpoint_every")
+                                            if k in data})
+    for name, lo in (("seed", 0), ("total_timesteps", 1), ("checkpoint_every", 0)):
+        v = getattr(out, name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise AgentError(f"{where}: {name} = {v!r}: expected a whole number >= {lo}")
+    if out.batch_size % ppo.num_minibatches:
+        raise AgentError(f"{where}: ppo.num_minibatches = {ppo.num_minibatches}: must divide the batch, "
+                         f"{out.batch_size} steps")
+    return out
+
+
+def load_settings(path: str | Path) -> TrainSettings:
+    """The settings of a config file (a path, or a name under ``configs/agents/``)."""
+    p = Path(path)
+    if not p.is_file() and p.suffix == "" and p.name == str(path):
+        from softsoil_env import config as sconfig
+
+        p = sconfig.preset_dir("agents") / f"{path}.yaml"
+    if not p.is_file():
+        raise AgentError(f"--config {str(path)!r}: no such file")
+    return settings_from_dict(read_yaml_file(p, f"--config {str(path)!r}"), f"--config {p!s}")
+
+
+# --------------------------------------------------------------------------- the envs
+
+
+class GroupEnv:
+    """One group: its batched env (same-step autoreset, privileged info), its :class:`Controller` and
+    the last observation and info."""
+
+    def __init__(self, group: Group, spec: GeneralistSpec) -> None:
+        self.group = group
+        kw = {**group.env_kwargs, "privileged": True}
+        try:
+            self.env = gym.make_vec(group.env_id, num_envs=group.n_envs, vectorization_mode="vector_entry_point",
+                                    autoreset_mode="SameStep", threads=1, **kw)
+        except (gym.error.Error, ParameterError, TypeError, ValueError) as err:
+            raise AgentError(f"task group {group.family} {group.env_id} {group.env_kwargs}: {err}") from None
+        n = self.env.num_envs
+        self.n = n
+        self.ctrl = Controller(spec, n, _env_spec(self.env))
+        obs, info = self.env.reset(seed=group.seed)
+        self.obs = np.asarray(obs, dtype=np.float64)
+        self.info = info
+        self.fresh = np.ones(n, dtype=bool)
+        self.ctrl.reset(np.arange(n), self.obs)
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def _env_spec(venv: Any) -> EnvSpec:
+    """The :class:`EnvSpec` of a native batched env (the baselines' view of its actions)."""
+    es = venv.episode_spec
+    infl = (float(es.inflation_range[0]), float(es.inflation_range[1])) if es.n_inflation_actions else (0.0, 0.0)
+    return EnvSpec(n_actions=es.n_torque_actions, max_torque=float(es.max_torque),
+                   control_dt=float(es.sim.control_dt), slip_threshold=float(es.reward.slip_threshold),
+                   n_inflation=es.n_inflation_actions, inflation_range=infl, terrain_names=tuple(venv.terrain_names),
+                   torque_range=(float(es.torque_range[0]), float(es.torque_range[1])))
+
+
+def build_groups(settings: TrainSettings, generation: int) -> list[GroupEnv]:
+    return [GroupEnv(g, settings.spec) for g in draw_groups(settings.mix, settings.seed, generation)]
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+class ReturnScale:
+    """Gymnasium's ``NormalizeReward``: rewards over the running std of each env's discounted return."""
+
+    def __init__(self, n: int, gamma: float) -> None:
+        self.gamma = gamma
+        self.ret = np.zeros(n)
+        self.mean, self.var, self.count = 0.0, 1.0, 1e-4
+
+    def __call__(self, reward: FloatArray, done: npt.NDArray[np.bool_]) -> FloatArray:
+        self.ret = self.ret * self.gamma + reward
+        b_mean, b_var, b_n = float(self.ret.mean()), float(self.ret.var()), self.ret.size
+        delta, tot = b_mean - self.mean, self.count + b_n
+        self.mean += delta * b_n / tot
+        self.var = (self.var * self.count + b_var * b_n + delta ** 2 * self.count * b_n / tot) / tot
+        self.count = tot
+        self.ret[done] = 0.0
+        return reward / math.sqrt(self.var + 1e-8)
+
+    def state(self) -> dict[str, Any]:
+        return {"mean": self.mean, "var": self.var, "count": self.count}
+
+    def load(self, st: Mapping[str, Any]) -> None:
+        self.mean, self.var, self.count = float(st["mean"]), float(st["var"]), float(st["count"])
+
+
+class FamilyStats:
+    """Per family, the episodes ended in an update: count, distance, goal reached, immobilised."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list[tuple[float, bool, bool]]] = {f: [] for f in FAMILIES}
+
+    def add(self, family: str, final_info: Mapping[str, Any], idx: npt.NDArray[np.intp]) -> None:
+        for i in idx:
+            self.rows[family].append((float(final_info["position_m"][i]), bool(final_info["reached_goal"][i]),
+                                      bool(final_info["immobilised"][i])))
+
+    def row(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for f, rows in self.rows.items():
+            a = np.array(rows, dtype=np.float64).reshape(-1, 3)
+            out[f"{f}_episodes"] = len(rows)
+            out[f"{f}_distance_m"] = float(a[:, 0].mean()) if len(rows) else ""
+            out[f"{f}_goal"] = float(a[:, 1].mean()) if len(rows) else ""
+            out[f"{f}_immobilised"] = float(a[:, 2].mean()) if len(rows) else ""
+        return out
+
+
+# --------------------------------------------------------------------------- rollout and update
+
+
+class Rollout:
+    """The buffers of one update: normalised actor and critic inputs, actions, log-probabilities, values,
+    scaled rewards (time-limit bootstraps added) and episode ends."""
+
+    def __init__(self, steps: int, n: int, n_feat: int, n_crit: int, n_act: int) -> None:
+        self.feat = torch.zeros((steps, n, n_feat))
+        self.crit = torch.zeros((steps, n, n_crit))
+        self.act = torch.zeros((steps, n, n_act))
+        self.logp, self.val, self.rew, self.term = (torch.zeros((steps, n)) for _ in range(4))
+
+
+def _inputs(net: ActorCritic, groups: Sequence[GroupEnv], update_stats: bool,
+            rows: Sequence[tuple[GroupEnv, npt.NDArray[np.intp]]] | None = None,
+            infos: Sequence[Mapping[str, Any]] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """The normalised actor and critic inputs of every sub-env (or of the given rows, with their infos)."""
+    if rows is None:
+        feats = np.concatenate([g.ctrl.features.features() for g in groups])
+        priv = np.concatenate([g.info[pv.INFO_KEY] for g in groups])
+    else:
+        feats = np.concatenate([g.ctrl.features.features()[i] for g, i in rows])
+        priv = np.concatenate([np.asarray(info[pv.INFO_KEY])[i] for (g, i), info in zip(rows, infos or [])])
+    crit = np.concatenate([feats, privileged_features(priv)], axis=1) if net.spec.privileged_critic else feats
+    if update_stats:
+        net.actor_norm.update(feats)
+        net.critic_norm.update(crit)
+    return net.actor_norm(feats), net.critic_norm(crit)
+
+
+def _step_groups(net: ActorCritic, groups: Sequence[GroupEnv], action: FloatArray, stats: FamilyStats,
+                 ) -> tuple[FloatArray, npt.NDArray[np.bool_], npt.NDArray[np.bool_], torch.Tensor]:
+    """Step every group with the network's actions; returns the raw rewards, terminations, episode ends and
+    the values of the truncated episodes' final inputs (0 elsewhere), and starts the next episodes."""
+    rewards, terms, dones, pending = [], [], [], []
+    trunc_rows: list[tuple[GroupEnv, npt.NDArray[np.intp]]] = []
+    trunc_infos = []
+    start = 0
+    for g in groups:
+        a = action[start:start + g.n]
+        start += g.n
+        applied = None if g.fresh.all() else np.asarray(g.info["torque_Nm"], dtype=np.float64)
+        env_action = g.ctrl.act(a, g.obs, applied)
+        obs, r, term, trunc, info = g.env.step(env_action)
+        obs = np.asarray(obs, dtype=np.float64)
+        done = np.logical_or(term, trunc)
+        last = obs.copy()
+        idx_done = np.flatnonzero(done)
+        for i in idx_done:
+            last[i] = np.asarray(info["final_obs"][i], dtype=np.float64)
+        g.ctrl.features.push(np.arange(g.n), last, g.ctrl.torque, a)
+        if len(idx_done):
+            stats.add(g.group.family, info["final_info"], idx_done)
+            t_idx = np.flatnonzero(np.logical_and(trunc, ~np.asarray(term)))
+            if len(t_idx):
+                trunc_rows.append((g, t_idx))
+                trunc_infos.append(info["final_info"])
+        rewards.append(np.asarray(r, dtype=np.float64))
+        terms.append(np.asarray(term, dtype=bool))
+        dones.append(done)
+        pending.append((obs, info, idx_done))
+    boot = torch.zeros(len(action))
+    if trunc_rows:
+        _, crit = _inputs(net, groups, False, trunc_rows, trunc_infos)
+        with torch.no_grad():
+            v = net.value(crit)
+        k, offsets = 0, np.cumsum([0] + [g.n for g in groups])
+        pos = {id(g): offsets[j] for j, g in enumerate(groups)}
+        for g, idx in trunc_rows:
+            boot[torch.as_tensor(pos[id(g)] + idx)] = v[k:k + len(idx)]
+            k += len(idx)
+    for g, (obs, info, idx_done) in zip(groups, pending):
+        g.obs, g.info = obs, info
+        g.fresh[:] = False
+        if len(idx_done):
+            g.ctrl.reset(idx_done, obs[idx_done])
+            g.fresh[idx_done] = True
+    return np.concatenate(rewards), np.concatenate(terms), np.concatenate(dones), boot
+
+
+def gae(rew: torch.Tensor, val: torch.Tensor, next_val: torch.Tensor, term: torch.Tensor, gamma: float,
+        lam: float) -> torch.Tensor:
+    """GAE over a rollout (steps, envs): ``term`` ends an episode (its bootstrap, if any, is in ``rew``)."""
+    adv = torch.zeros_like(rew)
+    last = torch.zeros_like(rew[0])
+    for t in reversed(range(rew.shape[0])):
+        nv = next_val if t == rew.shape[0] - 1 else val[t + 1]
+        delta = rew[t] + gamma * nv * (1.0 - term[t]) - val[t]
+        last = delta + gamma * lam * (1.0 - term[t]) * last
+        adv[t] = last
+    return adv
+
+
+def ppo_update(net: ActorCritic, opt: torch.optim.Optimizer, buf: Rollout, adv: torch.Tensor, ret: torch.Tensor,
+               ppo: PPOSettings, seed: int, it: int) -> dict[str, float]:
+    """PPO's epochs over the rollout; returns the last minibatch's losses and the mean clip fraction and KL."""
+    n_feat, n_crit, n_act = buf.feat.shape[-1], buf.crit.shape[-1], buf.act.shape[-1]
+    b_feat, b_crit = buf.feat.reshape(-1, n_feat), buf.crit.reshape(-1, n_crit)
+    b_act, b_logp = buf.act.reshape(-1, n_act), buf.logp.reshape(-1)
+    b_adv, b_ret = adv.reshape(-1), ret.reshape(-1)
+    n = b_adv.shape[0]
+    mb = n // ppo.num_minibatches
+    gen = torch.Generator().manual_seed(seed * 100_003 + it)
+    clips, kls, pg, vl = [], [], torch.zeros(()), torch.zeros(())
+    for _ in range(ppo.update_epochs):
+        order = torch.randperm(n, generator=gen)
+        for s in range(0, n - mb + 1, mb):
+            i = order[s:s + mb]
+            d = net.dist(b_feat[i])
+            logp = d.log_prob(b_act[i]).sum(-1)
+            log_ratio = logp - b_logp[i]
+            ratio = log_ratio.exp()
+            a = b_adv[i]
+            a = (a - a.mean()) / (a.std() + 1e-8)
+            pg = torch.max(-a * ratio, -a * ratio.clamp(1 - ppo.clip_coef, 1 + ppo.clip_coef)).mean()
+            vl = 0.5 * ((net.value(b_crit[i]) - b_ret[i]) ** 2).mean()
+            ent = d.entropy().sum(-1).mean()
+            loss = pg - ppo.ent_coef * ent + ppo.vf_coef * vl
+            opt.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(net.parameters(), ppo.max_grad_norm)
+            opt.step()
+            with torch.no_grad():
+                kls.append(float(((ratio - 1.0) - log_ratio).mean()))
+                clips.append(float(((ratio - 1.0).abs() > ppo.clip_coef).float().mean()))
+        if ppo.target_kl is not None and kls and np.mean(kls[-ppo.num_minibatches:]) > ppo.target_kl:
+            break
+    return {"policy_loss": float(pg.detach()), "value_loss": float(vl.detach()),
+            "clip_fraction": float(np.mean(clips)), "approx_kl": float(np.mean(kls)),
+            "std": float(net.log_std.exp().mean().detach())}
+
+
+# --------------------------------------------------------------------------- the run
+
+
+def versions() -> dict[str, str]:
+    return {"python": platform.python_version(), "numpy": np.__version__, "torch": torch.__version__,
+            "gymnasium": gym.__version__, "softsoil_env": softsoil_env.__version__, "machine": platform.machine()}
+
+
+def _save(out: Path, net: ActorCritic, meta: Mapping[str, Any], resume: Mapping[str, Any],
+          rows: Sequence[Mapping[str, Any]]) -> None:
+    with atomic_open(out / AGENT_FILE, "wb") as fh:
+        torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, fh)
+    with atomic_open(out / RESUME_FILE, "wb") as fh:
+        torch.save(resume, fh)
+    if rows:
+        write_csv(out / PROGRESS_FILE, rows, list(dict.fromkeys(k for r in rows for k in r)))
+    atomic_write_json(out / META_FILE, meta)
+
+
+def _checkpoint(out: Path, net: ActorCritic, steps: int) -> None:
+    folder = out / "checkpoints"
+    folder.mkdir(exist_ok=True)
+    with atomic_open(folder / f"agent_{steps}.pt", "wb") as fh:
+        torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, fh)
+
+
+def train(settings: TrainSettings, out: str | Path, *, resume: bool = False, overwrite: bool = False,
+          stop: GracefulStop | None = None, log: Any = None) -> dict[str, Any]:
+    """Run (or continue) a training into ``out``; returns its ``meta.json``."""
+    out = Path(out)
+    held = check_run_dir(out, resume=resume, overwrite=overwrite)
+    state, old_meta = None, {}
+    if resume:
+        try:
+            state = torch.load(out / RESUME_FILE, map_location="cpu", weights_only=False)
+            old_meta = read_yaml_file(out / META_FILE, "--resume")
+        except FileNotFoundError:
+            raise AgentError(f"--resume: {str(out)!r} has no {RESUME_FILE}: not a run of agents.{PROG}") from None
+        if state["iteration"] >= settings.num_iterations:
+            raise AgentError(f"--resume: the run has done {state['iteration']} of its {settings.num_iterations} "
+                             "updates; give --total-timesteps to train it further")
+    with contextlib.ExitStack() as closing:
+        stop = stop if stop is not None else closing.enter_context(GracefulStop())
+        return _train(settings, out, held and not resume, state, old_meta, stop, log or sys.stderr)
+
+
+def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, Any] | None,
+           old_meta: Mapping[str, Any], stop: GracefulStop, log: Any) -> dict[str, Any]:
+    torch.manual_seed(settings.seed)
+    torch.set_num_threads(1)
+    spec, ppo = settings.spec, settings.ppo
+    net = ActorCritic(spec)
+    opt = torch.optim.Adam(net.parameters(), lr=ppo.learning_rate, eps=1e-5)
+    n = settings.n_envs
+    scale = ReturnScale(n, ppo.gamma)
+    start_it, steps, wall0, rows, generation = 1, 0, 0.0, [], 0
+    resumes = list(old_meta.get("resumes", []))
+    if state is not None:
+        data = torch.load(out / AGENT_FILE, map_location="cpu", weights_only=True)
+        net.load_state_dict(data["state_dict"])
+        opt.load_state_dict(state["optimizer"])
+        torch.set_rng_state(state["torch_rng"])
+        scale.load(state["return_scale"])
+        start_it, steps, wall0 = int(state["iteration"]) + 1, int(state["timesteps"]), float(state["wall_s"])
+        rows, generation = list(state["rows"]), int(state["generation"]) + 1
+        resumes.append({"from_timesteps": steps, "at": time.strftime("%Y-%m-%dT%H:%M:%S")})
+    groups = build_groups(settings, generation)
+    print(f"{PROG}: generation {generation}:\n  " + "\n  ".join(describe([g.group for g in groups])), file=log,
+          flush=True)
+    with stop.deferred():
+        if move:
+            print(f"{PROG}: note: --overwrite: the previous contents of {out} moved to {move_aside(out)}", file=log)
+        out.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(out / CONFIG_FILE, yaml.safe_dump(settings.as_dict(), sort_keys=False))
+    S = ppo.num_steps
+    n_crit = spec.n_features + (pv.SIZE if spec.privileged_critic else 0)
+    buf = Rollout(S, n, spec.n_features, n_crit, spec.n_actions)
+    t0, start_steps = time.perf_counter(), steps
+    snap = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
+            "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": start_it - 1, "steps": steps,
+            "wall": wall0, "rows": list(rows), "generation": generation}
+    print(f"{PROG}: training from step {steps} (pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log,
+          flush=True)
+    forced = False
+    try:
+        with stop.polled():
+            for it in range(start_it, settings.num_iterations + 1):
+                if (it - 1) % settings.mix.regroup_every == 0 and it != start_it:
+                    for g in groups:
+                        g.close()
+                    generation += 1
+                    groups = build_groups(settings, generation)
+                opt.param_groups[0]["lr"] = ppo.learning_rate * (1.0 - (it - 1.0) / settings.num_iterations)
+                stats = FamilyStats()
+                for t in range(S):
+                    if stop.requested:
+                        break
+                    feat, crit = _inputs(net, groups, True)
+                    with torch.no_grad():
+                        d = net.dist(feat)
+                        a = d.sample()
+                        buf.logp[t], buf.val[t] = d.log_prob(a).sum(-1), net.value(crit)
+                    buf.feat[t], buf.crit[t], buf.act[t] = feat, crit, a
+                    r, _term, done, boot = _step_groups(net, groups, a.numpy().astype(np.float64), stats)
+                    rs = torch.as_tensor(scale(r, done), dtype=torch.float32)
+                    buf.rew[t] = rs + ppo.gamma * boot
+                    buf.term[t] = torch.as_tensor(done, dtype=torch.float32)
+                if stop.requested:
+                    break
+                steps += S * n
+                with torch.no_grad():
+                    _, crit = _inputs(net, groups, False)
+                    nv = net.value(crit)
+                adv = gae(buf.rew, buf.val, nv, buf.term, ppo.gamma, ppo.gae_lambda)
+                losses = ppo_update(net, opt, buf, adv, adv + buf.val, ppo, settings.seed, it)
+                elapsed = time.perf_counter() - t0
+                rows.append({"iteration": it, "timesteps": steps, "wall_s": round(wall0 + elapsed, 1),
+                             "steps_per_s": round((steps - start_steps) / elapsed, 1), "generation": generation,
+                             **stats.row(), **losses})
+                snap = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
+                        "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": it, "steps": steps,
+                        "wall": wall0 + elapsed, "rows": list(rows), "generation": generation}
+                r_ = rows[-1]
+                print(f"{PROG}: {steps:>10,} steps {r_['steps_per_s']:7.0f}/s  "
+                      + "  ".join(f"{f[:4]} {r_[f + '_distance_m']:.0f}m/{r_[f + '_goal']:.2f}"
+                                  for f in FAMILIES if r_[f + "_episodes"])
+                      + f"  std {losses['std']:.3f} kl {losses['approx_kl']:.4f}", file=log, flush=True)
+                if settings.checkpoint_every and it % settings.checkpoint_every == 0:
+                    with stop.deferred():
+                        _checkpoint(out, net, steps)
+    except KeyboardInterrupt:
+        forced = True
+    with stop.deferred():
+        wall = time.perf_counter() - t0
+        net.load_state_dict(snap["net"])
+        meta = {"algo": GENERALIST_ALGO, "spec": spec.as_dict(), "config": settings.as_dict(),
+                "timesteps": int(snap["steps"]), "iterations": int(snap["it"]), "wall_s": round(float(snap["wall"]), 1),
+                "steps_per_s": round((int(snap["steps"]) - start_steps) / wall, 1) if wall > 0 else math.nan,
+                "versions": versions(), "interrupted": bool(stop.requested or forced),
+                "stopped_by": stop.name or ("KeyboardInterrupt" if forced else None),
+                "torque_range": [0.0, 1.0], **({"resumes": resumes} if resumes else {})}
+        resume_state = {"optimizer": snap["opt"], "torch_rng": snap["torch_rng"], "return_scale": snap["scale"],
+                        "iteration": snap["it"], "timesteps": snap["steps"], "wall_s": snap["wall"],
+                        "rows": snap["rows"], "generation": snap["generation"]}
+        _save(out, net, meta, resume_state, snap["rows"])
+        for g in groups:
+            g.close()
+    return meta
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = CliParser(prog=command_name(PROG), description="PPO for the generalist traction controller over the whole "
+                  "range of the LAV envs. SIGINT and SIGTERM stop it and save; --resume continues.")
+    p.add_argument("--config", help="the config: a path, or a name under configs/agents/ (e.g. generalist)")
+    p.add_argument("--out", type=Path, required=True, help="run directory")
+    p.add_argument("--seed", type=int, help="override the config's seed")
+    p.add_argument("--total-timesteps", type=int, help="override the config's total (with --resume: the new total)")
+    p.add_argument("--resume", action="store_true", help="continue the run in OUT with its own config")
+    p.add_argument("--overwrite", action="store_true", help="OUT holds something: move it aside and start anew")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command-line entry point: 0 done, 2 bad input, 128 + the signal number after a stop (saved)."""
+    try:
+        ns = _parser().parse_args(argv)
+        if ns.resume:
+            if ns.config or ns.seed is not None:
+                raise AgentError("--resume takes the run's own config (OUT/config.yaml): give only --total-timesteps")
+            data = read_yaml_file(ns.out / CONFIG_FILE, "--resume")
+        else:
+            if not ns.config:
+                raise AgentError("--config: required (or --resume)")
+            data = load_settings(ns.config).as_dict()
+        if ns.seed is not None:
+            data["seed"] = ns.seed
+        if ns.total_timesteps is not None:
+            data["total_timesteps"] = ns.total_timesteps
+        settings = settings_from_dict(data)
+        with GracefulStop() as stop:
+            meta = train(settings, ns.out, resume=ns.resume, overwrite=ns.overwrite, stop=stop)
+    except (AgentError, ParameterError) as err:
+        return cli_error(PROG, str(err))
+    except SystemExit as ex:
+        return int(ex.code) if isinstance(ex.code, int) else 0
+    except KeyboardInterrupt as stopped:
+        print(f"{PROG}: stopped before training began; nothing written", file=sys.stderr)
+        return stop_exit_code(getattr(stopped, "signum", None))
+    print(f"{PROG}: {'interrupted' if meta['interrupted'] else 'done'}: {meta['timesteps']:,} steps in "
+          f"{meta['wall_s']:.0f} s; wrote {ns.out}/{AGENT_FILE}", file=sys.stderr)
+    return stop_exit_code(stop.signum) if stop.signum is not None else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""The generalist policy (agents.generalist): its inner loop is the slip controller's PI bit for bit,
+its features are the same in a batch and alone, a saved policy loads without unpickling classes and
+resolves by its directory, and a tiny training runs, stops and reproduces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from agents import generalist as gl
+from agents.baselines import EnvSpec, make_baseline
+from agents.common import make_env
+from agents.evaluate import SpacesMismatch, load_trained
+
+
+def _run_pi_against_baseline(env_id: str, kwargs: dict, steps: int, target: float) -> None:
+    env = make_env(env_id, kwargs)
+    spec = EnvSpec.from_env(env)
+    base = make_baseline(f"slip_control:target_slip={target}", env)
+    pi = gl.BatchedSlipPI(1, spec.control_dt, spec.max_torque)
+    obs, info = env.reset(seed=3)
+    base.reset(3)
+    pi.reset(np.zeros(1, dtype=np.intp))
+    applied = None
+    for _ in range(steps):
+        expected = base.act(obs, info)
+        u = pi.track(np.asarray(obs, dtype=np.float64)[None, :8], applied, np.full((1, 8), target))
+        got = gl.env_torque_actions(u, spec.torque_range)[0]
+        np.testing.assert_array_equal(got, expected)
+        obs, _, term, trunc, info = env.step(expected)
+        applied = np.asarray(info["torque_Nm"], dtype=np.float64)[None]
+        if term or trunc:
+            break
+
+
+@pytest.mark.parametrize("env_id, kwargs, target", [
+    ("SoftSoil/LAV8x8-SandSlope-v1", {}, 0.1),
+    ("SoftSoil/LAV8x8-Mixed-v1", {"torque_range": (-1.0, 1.0)}, 0.3),
+])
+def test_the_batched_pi_is_the_slip_controller_bit_for_bit(env_id: str, kwargs: dict, target: float) -> None:
+    """Fed the same observations, the batched PI gives the slip controller's actions exactly (launch,
+    saturation under the power cap and anti-windup included), on the default and the signed torque range."""
+    _run_pi_against_baseline(env_id, kwargs, 200, target)
+
+
+def test_slip_targets_span_the_documented_range() -> None:
+    a = np.array([[-1.0, 0.0, 1.0, 2.0]])
+    t = gl.slip_targets(a)
+    assert t.shape == (1, 8)
+    np.testing.assert_allclose(t[0, ::2], [0.02, np.sqrt(0.02), 1.0, 1.0])  # clipped past 1
+    np.testing.assert_array_equal(t[0, 0::2], t[0, 1::2])  # both wheels of an axle
+
+
+def test_features_of_a_batch_are_those_of_each_episode_alone() -> None:
+    """Rows of a batch evolve as the same episodes one by one: no row reads another's history."""
+    spec = gl.GeneralistSpec(history=5)
+    rng = np.random.default_rng(0)
+    batch = gl.Features(spec, 3, 0.05)
+    alone = [gl.Features(spec, 1, 0.05) for _ in range(3)]
+    obs = rng.normal(size=(3, spec.n_obs))
+    batch.reset(np.arange(3), obs)
+    for i, f in enumerate(alone):
+        f.reset(np.zeros(1, dtype=np.intp), obs[i:i + 1])
+    for step in range(9):
+        obs = rng.normal(size=(3, spec.n_obs))
+        torque, action = rng.random((3, 8)), rng.uniform(-1, 1, (3, spec.n_actions))
+        batch.push(np.arange(3), obs, torque, action)
+        for i, f in enumerate(alone):
+            f.push(np.zeros(1, dtype=np.intp), obs[i:i + 1], torque[i:i + 1], action[i:i + 1])
+        if step == 4:  # episode 1 restarts
+            obs1 = rng.normal(size=(1, spec.n_obs))
+            batch.reset(np.array([1]), obs1)
+            alone[1].reset(np.zeros(1, dtype=np.intp), obs1)
+        feats = batch.features()
+        assert feats.shape == (3, spec.n_features)
+        for i, f in enumerate(alone):
+            np.testing.assert_array_equal(feats[i], f.features()[0])
+
+
+def _save_random_policy(folder: Path, spec: gl.GeneralistSpec) -> gl.ActorCritic:
+    torch.manual_seed(0)
+    net = gl.ActorCritic(spec)
+    folder.mkdir(parents=True)
+    gl.save_agent(folder / gl.AGENT_FILE, net)
+    (folder / "meta.json").write_text('{"algo": "generalist"}')
+    return net
+
+
+def test_a_saved_policy_loads_with_weights_only_and_refuses_other_spaces(tmp_path: Path) -> None:
+    net = _save_random_policy(tmp_path / "p", gl.GeneralistSpec(history=4, net_arch=(16,)))
+    data = torch.load(tmp_path / "p" / gl.AGENT_FILE, weights_only=True)  # no class is unpickled
+    assert data["spec"]["history"] == 4
+    env = make_env("SoftSoil/LAV8x8-DrySand-v1", {"time_limit": 1.0})
+    policy = load_trained(tmp_path / "p", env, name="p")
+    assert isinstance(policy, gl.GeneralistPolicy)
+    for key, value in net.state_dict().items():
+        assert torch.equal(policy.net.state_dict()[key], value)
+    obs, info = env.reset(seed=0)
+    policy.reset(0)
+    a = policy.act(obs, info)
+    assert a.shape == (8,) and np.all(np.abs(a) <= 1.0)
+    with pytest.raises(SpacesMismatch, match="without inflation control"):
+        load_trained(tmp_path / "p", make_env("SoftSoil/LAV8x8-DrySand-v1", {"inflation_control": True}))
