@@ -98,7 +98,7 @@ from tqdm import tqdm
 
 from softsoil_env import config
 from softsoil_env.params import ParameterError
-from softsoil_env.spec import check_torque_range
+from softsoil_env.spec import DEFAULT_TORQUE_RANGE, check_torque_range
 
 from .baselines import BASELINES, Action, EnvSpec, Policy, TorqueRemap, float_pair, make_baseline
 from .common import (
@@ -229,12 +229,14 @@ def read_meta(folder: Path) -> dict[str, Any]:
 
 
 def trained_torque_range(meta: Mapping[str, Any]) -> tuple[float, float]:
-    """The ``torque_range`` a policy trained with (its ``meta.json``'s env kwargs; default (-1, 1)).
+    """The ``torque_range`` a policy trained with: its ``meta.json``'s env kwargs, else the default of the
+    id it trained on (``-v0`` ids: (-1, 1); the ``-v1`` ids: (0, 1), :data:`softsoil_env.spec.DEFAULT_TORQUE_RANGE`).
 
     Raises:
         AgentError: a bad range in the meta file.
     """
-    value = (meta.get("env_kwargs") or {}).get("torque_range", (-1.0, 1.0))
+    default = (-1.0, 1.0) if str(meta.get("env_id", "")).endswith("-v0") else DEFAULT_TORQUE_RANGE
+    value = (meta.get("env_kwargs") or {}).get("torque_range", default)
     try:
         return check_torque_range(value)
     except ParameterError as err:

@@ -41,14 +41,17 @@ from softsoil_env.spec import torque_action_map
 from softsoil_env.task import vehicle_layout
 
 from .baselines import Action, EnvSpec, SlipControlParams
-from .common import GENERALIST_ALGO, AgentError
+from .common import GENERALIST_ALGO, AgentError, atomic_open
 
 FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["GENERALIST_ALGO", "ActorCritic", "BatchedSlipPI", "Controller", "Features", "GeneralistPolicy",
            "GeneralistSpec", "load_agent", "load_generalist", "save_agent"]
 AGENT_FILE = "agent.pt"
-CONTROLS = ("setpoint", "torque")
+CONTROLS = ("setpoint", "torque", "modes")
+PRESSURE_MODES = ("low", "hold", "high")
+"""The pressure choices of ``control="modes"`` with inflation: the env's ``inflation_range_kpa`` low end, the
+pressure target held, its high end."""
 ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 SLIP_RANGE = (0.02, 1.0)
 """The target slips [-] that the setpoint actions -1 and 1 ask for, log-linear between (action 0: 0.14)."""
@@ -76,10 +79,31 @@ class GeneralistSpec:
     privileged_critic: bool = True
     """The critic also sees the episode's hidden parameters (:mod:`softsoil_env.privileged`); the actor never."""
     log_std_init: float = -1.0
+    """``setpoint`` and ``torque``: the Gaussian's initial log standard deviation (in action units)."""
+    modes: tuple[float, ...] = (0.06, 0.1, 0.2, 1.0)
+    """``modes``: the target slips [-] the network chooses among (one for every wheel; 1 saturates the PI: full
+    torque)."""
+    default_mode: int = 1
+    """``modes``: the index of the mode the untrained network chooses with probability :attr:`default_prob`."""
+    default_prob: float = 0.7
+    decision_steps: int = 1
+    """Control steps between two choices of the network (the choice held in between)."""
 
     def __post_init__(self) -> None:
         if self.control not in CONTROLS:
             raise AgentError(f"control = {self.control!r}: expected one of {list(CONTROLS)}")
+        if not self.modes or any(isinstance(m, bool) or not isinstance(m, (int, float)) or not 0.0 < m <= 1.0
+                                 for m in self.modes):
+            raise AgentError(f"modes = {list(self.modes)!r}: expected target slips in (0, 1]")
+        if isinstance(self.default_mode, bool) or not isinstance(self.default_mode, int) \
+                or not 0 <= self.default_mode < len(self.modes):
+            raise AgentError(f"default_mode = {self.default_mode!r}: expected an index into modes")
+        if not (isinstance(self.default_prob, (int, float)) and 0.0 < self.default_prob < 1.0):
+            raise AgentError(f"default_prob = {self.default_prob!r}: expected a probability in (0, 1)")
+        if isinstance(self.decision_steps, bool) or not isinstance(self.decision_steps, int) \
+                or not 1 <= self.decision_steps <= 100:
+            raise AgentError(f"decision_steps = {self.decision_steps!r}: expected a whole number of control steps "
+                             "in 1..100")
         if not isinstance(self.inflation, bool) or not isinstance(self.privileged_critic, bool):
             raise AgentError("inflation and privileged_critic: expected true or false")
         if isinstance(self.history, bool) or not isinstance(self.history, int) or not 1 <= self.history <= 200:
@@ -104,12 +128,23 @@ class GeneralistSpec:
         if unknown:
             raise AgentError(f"generalist spec: unknown key(s) {unknown}; expected any of {sorted(allowed)}")
         kw = dict(data)
-        if "net_arch" in kw:
-            kw["net_arch"] = tuple(kw["net_arch"]) if isinstance(kw["net_arch"], (list, tuple)) else kw["net_arch"]
+        for key in ("net_arch", "modes"):
+            if key in kw and isinstance(kw[key], (list, tuple)):
+                kw[key] = tuple(kw[key])
         return cls(**kw)
 
     def as_dict(self) -> dict[str, Any]:
-        return {**asdict(self), "net_arch": list(self.net_arch)}
+        return {**asdict(self), "net_arch": list(self.net_arch), "modes": list(self.modes)}
+
+    @property
+    def discrete(self) -> bool:
+        """The network chooses among modes (categorical heads) instead of continuous actions."""
+        return self.control == "modes"
+
+    @property
+    def heads(self) -> tuple[int, ...]:
+        """``modes``: the choices of each categorical head (the torque modes; the pressure modes with inflation)."""
+        return (len(self.modes), *((len(PRESSURE_MODES),) if self.inflation else ()))
 
     @property
     def n_obs(self) -> int:
@@ -118,13 +153,26 @@ class GeneralistSpec:
 
     @property
     def n_actions(self) -> int:
-        """The network's actions: one per axle, and one pressure per axle with inflation."""
+        """The network's actions as :class:`Controller` takes them: one per axle (and one pressure per axle with
+        inflation); with ``modes`` the chosen index of each head."""
+        if self.discrete:
+            return len(self.heads)
         return N_AXLES * (2 if self.inflation else 1)
+
+    @property
+    def n_outputs(self) -> int:
+        """The actor's outputs: the Gaussian means, or every head's logits."""
+        return sum(self.heads) if self.discrete else self.n_actions
+
+    @property
+    def action_features(self) -> int:
+        """Entries that record the network's last action in the history (one-hot per head with ``modes``)."""
+        return self.n_outputs if self.discrete else self.n_actions
 
     @property
     def compact_size(self) -> int:
         """Entries per step of the history (:meth:`Features.compact`)."""
-        return 4 * N_AXLES + 3 + (N_AXLES if self.inflation else 0) + N_AXLES + self.n_actions
+        return 4 * N_AXLES + 3 + (N_AXLES if self.inflation else 0) + N_AXLES + self.action_features
 
     @property
     def n_features(self) -> int:
@@ -176,15 +224,30 @@ class Features:
                  obs[:, [i["hull_speed"], i["pitch"], i["pitch_rate"]]]]
         if self.spec.inflation:
             parts.append(axle("inflation"))
-        parts += [0.5 * (torque[:, 0::2] + torque[:, 1::2]), action]
+        parts += [0.5 * (torque[:, 0::2] + torque[:, 1::2]), self.action_entries(action)]
         return np.concatenate(parts, axis=1)
+
+    def action_entries(self, action: FloatArray) -> FloatArray:
+        """The network's actions as history entries: as they are, or one-hot per head with ``modes``."""
+        if not self.spec.discrete:
+            return np.asarray(action, dtype=np.float64)
+        idx = np.asarray(action).astype(np.int64)
+        out = np.zeros((idx.shape[0], self.spec.action_features))
+        start = 0
+        for h, size in enumerate(self.spec.heads):
+            chosen = np.flatnonzero(idx[:, h] >= 0)  # -1: no choice yet (the episode's first observation)
+            out[chosen, start + idx[chosen, h]] = 1.0
+            start += size
+        return out
 
     def reset(self, idx: npt.NDArray[np.intp], obs: FloatArray) -> None:
         """Start the episodes ``idx`` at their first observation (no command yet)."""
         self.hist[idx] = 0.0
         self.disp[idx] = 0.0
         self.steps[idx] = 0.0
-        self._push(idx, obs, np.zeros((len(idx), N_WHEELS)), np.zeros((len(idx), self.spec.n_actions)))
+        none = np.full((len(idx), self.spec.n_actions), -1.0) if self.spec.discrete else \
+            np.zeros((len(idx), self.spec.n_actions))
+        self._push(idx, obs, np.zeros((len(idx), N_WHEELS)), none)
 
     def push(self, idx: npt.NDArray[np.intp], obs: FloatArray, torque: FloatArray, action: FloatArray) -> None:
         """The episodes ``idx`` took a step with the torque fractions ``torque`` (per wheel) chosen by the
@@ -301,13 +364,22 @@ class Controller:
         self.features = Features(spec, n, env.control_dt)
         self.pi = BatchedSlipPI(n, env.control_dt, env.max_torque)
         self.torque = np.zeros((n, N_WHEELS))
+        self.modes = np.asarray(spec.modes, dtype=np.float64)
+        self.pressure_target = np.zeros((n, N_AXLES))
+        """``modes`` with inflation: each episode's target pressure per axle [Pa], which ``hold`` keeps."""
+        self._pressure_obs = self.features._index.get("inflation", 0)
 
     def reset(self, idx: npt.NDArray[np.intp], obs: FloatArray) -> None:
         self.features.reset(idx, obs)
         self.pi.reset(idx)
+        if self.spec.inflation:  # the pressures the episodes start at
+            p = np.asarray(obs, dtype=np.float64)[:, self._pressure_obs:self._pressure_obs + N_WHEELS] / 1e-6
+            self.pressure_target[idx] = p[:, 0::2]
 
     def act(self, action: FloatArray, obs: FloatArray, applied_torque_nm: FloatArray | None) -> FloatArray:
         """The env actions of the network's ``action`` (rows of :attr:`GeneralistSpec.n_actions`) at ``obs``."""
+        if self.spec.discrete:
+            return self._act_modes(np.asarray(action).astype(np.int64), obs, applied_torque_nm)
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         if self.spec.control == "setpoint":
             self.torque = self.pi.track(obs[:, :N_WHEELS], applied_torque_nm, slip_targets(a))
@@ -315,11 +387,28 @@ class Controller:
             self.torque = 0.5 * (a[:, :N_AXLES] + 1.0)[:, AXLE_WHEELS]
         out = env_torque_actions(self.torque, self.env.torque_range)
         if self.spec.inflation:
-            press = env_pressure_actions(a[:, N_AXLES:], self.env.inflation_range)
-            if self.env.n_inflation == 1:
-                press = press.mean(axis=1, keepdims=True).astype(np.float32)
-            out = np.concatenate([out, press], axis=1)
+            out = np.concatenate([out, self._pressure_actions(env_pressure_actions(a[:, N_AXLES:],
+                                                                                   self.env.inflation_range))], axis=1)
         return out
+
+    def _pressure_actions(self, per_axle: FloatArray) -> FloatArray:
+        if self.env.n_inflation == 1:
+            return per_axle.mean(axis=1, keepdims=True).astype(np.float32)
+        return per_axle.astype(np.float32)
+
+    def _act_modes(self, idx: npt.NDArray[np.int64], obs: FloatArray,
+                   applied_torque_nm: FloatArray | None) -> FloatArray:
+        target = np.repeat(self.modes[idx[:, 0]][:, None], N_WHEELS, axis=1)
+        self.torque = self.pi.track(obs[:, :N_WHEELS], applied_torque_nm, target)
+        out = env_torque_actions(self.torque, self.env.torque_range)
+        if not self.spec.inflation:
+            return out
+        lo, hi = self.env.inflation_range
+        choice = idx[:, 1]
+        self.pressure_target[choice == 0] = lo
+        self.pressure_target[choice == 2] = hi
+        action = np.clip(2.0 * (self.pressure_target - lo) / (hi - lo) - 1.0, -1.0, 1.0)
+        return np.concatenate([out, self._pressure_actions(action)], axis=1)
 
 
 # --------------------------------------------------------------------------- networks
@@ -367,6 +456,26 @@ class RunningNorm(nn.Module):
         return torch.as_tensor(np.clip(z, -10.0, 10.0), dtype=torch.float32)
 
 
+class MultiCategorical:
+    """Independent categorical heads over slices of the logits: sample, log-probability and entropy summed."""
+
+    def __init__(self, logits: torch.Tensor, heads: Sequence[int]) -> None:
+        self.parts = [torch.distributions.Categorical(logits=x) for x in torch.split(logits, list(heads), dim=-1)]
+
+    def sample(self) -> torch.Tensor:
+        return torch.stack([p.sample() for p in self.parts], dim=-1).to(torch.float32)
+
+    def log_prob(self, action: torch.Tensor) -> torch.Tensor:
+        """Per head (so that ``.sum(-1)`` is the joint's, as for the Gaussian)."""
+        return torch.stack([p.log_prob(action[..., h].long()) for h, p in enumerate(self.parts)], dim=-1)
+
+    def entropy(self) -> torch.Tensor:
+        return torch.stack([p.entropy() for p in self.parts], dim=-1)
+
+    def mode(self) -> torch.Tensor:
+        return torch.stack([p.probs.argmax(-1) for p in self.parts], dim=-1).to(torch.float32)
+
+
 class ActorCritic(nn.Module):
     """The actor (features -> tanh-bounded Gaussian mean, a learnt state-independent std) and the critic
     (features, and with a privileged critic the transformed hidden parameters, -> value), each with its
@@ -378,15 +487,28 @@ class ActorCritic(nn.Module):
         n_crit = spec.n_features + (pv.SIZE if spec.privileged_critic else 0)
         self.actor_norm = RunningNorm(spec.n_features)
         self.critic_norm = RunningNorm(n_crit)
-        self.actor = mlp(spec.n_features, spec.net_arch, spec.n_actions, spec.activation, 0.01)
+        self.actor = mlp(spec.n_features, spec.net_arch, spec.n_outputs, spec.activation, 0.01)
         self.critic = mlp(n_crit, spec.net_arch, 1, spec.activation, 1.0)
-        self.log_std = nn.Parameter(torch.full((spec.n_actions,), float(spec.log_std_init)))
+        self.log_std = nn.Parameter(torch.full((spec.n_outputs,), float(spec.log_std_init)))
+        if spec.discrete:  # the untrained network: default_mode (and "hold") with probability default_prob
+            bias = torch.zeros(spec.n_outputs)
+            start = 0
+            for size, default in zip(spec.heads, (spec.default_mode, PRESSURE_MODES.index("hold"))):
+                bias[start + default] = math.log(spec.default_prob * (size - 1) / (1.0 - spec.default_prob))
+                start += size
+            with torch.no_grad():
+                self.actor[-1].bias.copy_(bias)
 
     def mean(self, x: torch.Tensor) -> torch.Tensor:
+        """The deterministic action: the Gaussian's (tanh-bounded) mean, or each head's likeliest choice."""
+        if self.spec.discrete:
+            return MultiCategorical(self.actor(x), self.spec.heads).mode()
         return torch.tanh(self.actor(x))
 
-    def dist(self, x: torch.Tensor) -> torch.distributions.Normal:
-        mu = self.mean(x)
+    def dist(self, x: torch.Tensor) -> torch.distributions.Normal | MultiCategorical:
+        if self.spec.discrete:
+            return MultiCategorical(self.actor(x), self.spec.heads)
+        mu = torch.tanh(self.actor(x))
         return torch.distributions.Normal(mu, self.log_std.exp().expand_as(mu))
 
     def value(self, x: torch.Tensor) -> torch.Tensor:
@@ -411,9 +533,11 @@ class GeneralistPolicy:
         self.ctrl = Controller(self.spec, 1, env)
         self._started = False
         self._last_action = np.zeros((1, self.spec.n_actions))
+        self._step = 0
 
     def reset(self, seed: int | None = None) -> None:
         self._started = False
+        self._step = 0
 
     def act(self, obs: npt.ArrayLike, info: Mapping[str, Any]) -> Action:
         o = np.asarray(obs, dtype=np.float64).reshape(1, -1)
@@ -427,15 +551,18 @@ class GeneralistPolicy:
         else:
             self.ctrl.features.push(idx, o, self.ctrl.torque, self._last_action)
             applied = np.asarray(info["torque_Nm"], dtype=np.float64).reshape(1, -1) if "torque_Nm" in info else None
-        with torch.no_grad():
-            a = self.net.mean(self.net.actor_norm(self.ctrl.features.features())).numpy().astype(np.float64)
-        self._last_action = a
-        return self.ctrl.act(a, o, applied)[0]
+        if self._step % self.spec.decision_steps == 0:  # a choice; held until the next
+            with torch.no_grad():
+                x = self.net.actor_norm(self.ctrl.features.features())
+                self._last_action = self.net.mean(x).numpy().astype(np.float64)
+        self._step += 1
+        return self.ctrl.act(self._last_action, o, applied)[0]
 
 
 def save_agent(path: Path, net: ActorCritic) -> None:
-    """``agent.pt``: the spec (a plain dict) and the state dict (weights and normalisation buffers)."""
-    torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, path)
+    """``agent.pt``: the spec (a plain dict) and the state dict (weights and normalisation buffers), atomically."""
+    with atomic_open(path, "wb") as fh:
+        torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, fh)
 
 
 def load_agent(path: Path) -> ActorCritic:

@@ -74,7 +74,15 @@ from .common import (
     read_yaml_file,
     stop_exit_code,
 )
-from .generalist import AGENT_FILE, GENERALIST_ALGO, ActorCritic, Controller, GeneralistSpec, privileged_features
+from .generalist import (
+    AGENT_FILE,
+    GENERALIST_ALGO,
+    ActorCritic,
+    Controller,
+    GeneralistSpec,
+    privileged_features,
+    save_agent,
+)
 from .reports import write_csv
 from .task_mix import FAMILIES, Group, MixSettings, describe, draw_groups
 
@@ -290,21 +298,71 @@ class FamilyStats:
 # --------------------------------------------------------------------------- rollout and update
 
 
-class Rollout:
-    """The buffers of one update: normalised actor and critic inputs, actions, log-probabilities, values,
-    scaled rewards (time-limit bootstraps added) and episode ends."""
+class Collector:
+    """One update's transitions, per sub-env: a transition runs from one of the network's choices to the next
+    (``spec.decision_steps`` control steps, fewer where the episode or the rollout ends) and holds the
+    normalised actor and critic inputs at the choice, the action, its log-probability and value, the scaled
+    rewards discounted to the choice (a time-limit end adds the discounted value of the final inputs), its
+    length in steps and whether the episode ended (the next transition is then another episode's)."""
 
-    def __init__(self, steps: int, n: int, n_feat: int, n_crit: int, n_act: int) -> None:
-        self.feat = torch.zeros((steps, n, n_feat))
-        self.crit = torch.zeros((steps, n, n_crit))
-        self.act = torch.zeros((steps, n, n_act))
-        self.logp, self.val, self.rew, self.term = (torch.zeros((steps, n)) for _ in range(4))
+    def __init__(self, n: int, gamma: float) -> None:
+        self.gamma = gamma
+        self.done: list[list[dict[str, Any]]] = [[] for _ in range(n)]
+        self.open: list[dict[str, Any] | None] = [None] * n
+
+    def start(self, i: int, feat: torch.Tensor, crit: torch.Tensor, act: torch.Tensor, logp: float,
+              val: float) -> None:
+        self.open[i] = {"feat": feat, "crit": crit, "act": act, "logp": logp, "val": val, "R": 0.0, "L": 0,
+                        "end": False}
+
+    def reward(self, rewards: FloatArray) -> None:
+        for i, tr in enumerate(self.open):
+            if tr is not None:
+                tr["R"] += self.gamma ** tr["L"] * float(rewards[i])
+                tr["L"] += 1
+
+    def close(self, i: int, episode_end: bool, bootstrap: float = 0.0) -> None:
+        tr = self.open[i]
+        if tr is None:
+            return
+        tr["R"] += self.gamma ** tr["L"] * bootstrap
+        tr["end"] = episode_end
+        self.done[i].append(tr)
+        self.open[i] = None
+
+    def batch(self, last_values: torch.Tensor, lam: float) -> dict[str, torch.Tensor]:
+        """Every transition with its GAE advantage and return; the open ones (cut by the rollout's end) bootstrap
+        from ``last_values`` (the values at the end)."""
+        rows: list[dict[str, Any]] = []
+        for i in range(len(self.done)):
+            if self.open[i] is not None:
+                self.open[i]["cut"] = float(last_values[i])  # type: ignore[index]
+                self.close(i, False)
+            seq = self.done[i]
+            nxt_val, adv = 0.0, 0.0
+            for k in range(len(seq) - 1, -1, -1):
+                tr = seq[k]
+                g = self.gamma ** tr["L"]
+                if tr["end"]:
+                    nxt_val, adv = 0.0, 0.0
+                elif "cut" in tr:
+                    nxt_val, adv = tr["cut"], 0.0
+                delta = tr["R"] + g * nxt_val - tr["val"]
+                adv = delta + g * lam * adv
+                tr["adv"] = adv
+                nxt_val = tr["val"]
+            rows += seq
+        return {"feat": torch.stack([r["feat"] for r in rows]), "crit": torch.stack([r["crit"] for r in rows]),
+                "act": torch.stack([r["act"] for r in rows]),
+                "logp": torch.tensor([r["logp"] for r in rows], dtype=torch.float32),
+                "adv": torch.tensor([r["adv"] for r in rows], dtype=torch.float32),
+                "ret": torch.tensor([r["adv"] + r["val"] for r in rows], dtype=torch.float32)}
 
 
-def _inputs(net: ActorCritic, groups: Sequence[GroupEnv], update_stats: bool,
-            rows: Sequence[tuple[GroupEnv, npt.NDArray[np.intp]]] | None = None,
-            infos: Sequence[Mapping[str, Any]] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-    """The normalised actor and critic inputs of every sub-env (or of the given rows, with their infos)."""
+def _raw_inputs(net: ActorCritic, groups: Sequence[GroupEnv],
+                rows: Sequence[tuple[GroupEnv, npt.NDArray[np.intp]]] | None = None,
+                infos: Sequence[Mapping[str, Any]] | None = None) -> tuple[FloatArray, FloatArray]:
+    """The actor and critic inputs, before normalisation, of every sub-env (or of the given rows, with their infos)."""
     if rows is None:
         feats = np.concatenate([g.ctrl.features.features() for g in groups])
         priv = np.concatenate([g.info[pv.INFO_KEY] for g in groups])
@@ -312,10 +370,35 @@ def _inputs(net: ActorCritic, groups: Sequence[GroupEnv], update_stats: bool,
         feats = np.concatenate([g.ctrl.features.features()[i] for g, i in rows])
         priv = np.concatenate([np.asarray(info[pv.INFO_KEY])[i] for (g, i), info in zip(rows, infos or [])])
     crit = np.concatenate([feats, privileged_features(priv)], axis=1) if net.spec.privileged_critic else feats
-    if update_stats:
-        net.actor_norm.update(feats)
-        net.critic_norm.update(crit)
+    return feats, crit
+
+
+def _inputs(net: ActorCritic, groups: Sequence[GroupEnv],
+            rows: Sequence[tuple[GroupEnv, npt.NDArray[np.intp]]] | None = None,
+            infos: Sequence[Mapping[str, Any]] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    """:func:`_raw_inputs`, normalised with the running statistics as they are."""
+    feats, crit = _raw_inputs(net, groups, rows, infos)
     return net.actor_norm(feats), net.critic_norm(crit)
+
+
+def _decide(net: ActorCritic, groups: Sequence[GroupEnv], col: Collector, held: FloatArray,
+            clock: npt.NDArray[np.int64]) -> None:
+    """The sub-envs whose clock is at 0 choose (a sample of the policy, after the statistics take in their
+    inputs) and open a transition; the others hold their action."""
+    choose = np.flatnonzero(clock == 0)
+    if not len(choose):
+        return
+    raw_feat, raw_crit = _raw_inputs(net, groups)
+    net.actor_norm.update(raw_feat[choose])
+    net.critic_norm.update(raw_crit[choose])
+    feat, crit = net.actor_norm(raw_feat[choose]), net.critic_norm(raw_crit[choose])
+    with torch.no_grad():
+        d = net.dist(feat)
+        a = d.sample()
+        logp, val = d.log_prob(a).sum(-1), net.value(crit)
+    held[choose] = a.numpy().astype(np.float64)
+    for k, i in enumerate(choose):
+        col.start(int(i), feat[k], crit[k], a[k], float(logp[k]), float(val[k]))
 
 
 def _step_groups(net: ActorCritic, groups: Sequence[GroupEnv], action: FloatArray, stats: FamilyStats,
@@ -351,7 +434,7 @@ def _step_groups(net: ActorCritic, groups: Sequence[GroupEnv], action: FloatArra
         pending.append((obs, info, idx_done))
     boot = torch.zeros(len(action))
     if trunc_rows:
-        _, crit = _inputs(net, groups, False, trunc_rows, trunc_infos)
+        _, crit = _inputs(net, groups, trunc_rows, trunc_infos)
         with torch.no_grad():
             v = net.value(crit)
         k, offsets = 0, np.cumsum([0] + [g.n for g in groups])
@@ -368,37 +451,22 @@ def _step_groups(net: ActorCritic, groups: Sequence[GroupEnv], action: FloatArra
     return np.concatenate(rewards), np.concatenate(terms), np.concatenate(dones), boot
 
 
-def gae(rew: torch.Tensor, val: torch.Tensor, next_val: torch.Tensor, term: torch.Tensor, gamma: float,
-        lam: float) -> torch.Tensor:
-    """GAE over a rollout (steps, envs): ``term`` ends an episode (its bootstrap, if any, is in ``rew``)."""
-    adv = torch.zeros_like(rew)
-    last = torch.zeros_like(rew[0])
-    for t in reversed(range(rew.shape[0])):
-        nv = next_val if t == rew.shape[0] - 1 else val[t + 1]
-        delta = rew[t] + gamma * nv * (1.0 - term[t]) - val[t]
-        last = delta + gamma * lam * (1.0 - term[t]) * last
-        adv[t] = last
-    return adv
-
-
-def ppo_update(net: ActorCritic, opt: torch.optim.Optimizer, buf: Rollout, adv: torch.Tensor, ret: torch.Tensor,
-               ppo: PPOSettings, seed: int, it: int) -> dict[str, float]:
-    """PPO's epochs over the rollout; returns the last minibatch's losses and the mean clip fraction and KL."""
-    n_feat, n_crit, n_act = buf.feat.shape[-1], buf.crit.shape[-1], buf.act.shape[-1]
-    b_feat, b_crit = buf.feat.reshape(-1, n_feat), buf.crit.reshape(-1, n_crit)
-    b_act, b_logp = buf.act.reshape(-1, n_act), buf.logp.reshape(-1)
-    b_adv, b_ret = adv.reshape(-1), ret.reshape(-1)
+def ppo_update(net: ActorCritic, opt: torch.optim.Optimizer, batch: Mapping[str, torch.Tensor], ppo: PPOSettings,
+               seed: int, it: int) -> dict[str, float]:
+    """PPO's epochs over the transitions (minibatches of a ``num_minibatches``-th); returns the last minibatch's
+    losses, the mean clip fraction and approximate KL and the mean standard deviation (or entropy)."""
+    b_feat, b_crit, b_act, b_logp = batch["feat"], batch["crit"], batch["act"], batch["logp"]
+    b_adv, b_ret = batch["adv"], batch["ret"]
     n = b_adv.shape[0]
-    mb = n // ppo.num_minibatches
+    mb = max(1, n // ppo.num_minibatches)
     gen = torch.Generator().manual_seed(seed * 100_003 + it)
-    clips, kls, pg, vl = [], [], torch.zeros(()), torch.zeros(())
+    clips, kls, pg, vl, ents = [], [], torch.zeros(()), torch.zeros(()), []
     for _ in range(ppo.update_epochs):
         order = torch.randperm(n, generator=gen)
         for s in range(0, n - mb + 1, mb):
             i = order[s:s + mb]
             d = net.dist(b_feat[i])
-            logp = d.log_prob(b_act[i]).sum(-1)
-            log_ratio = logp - b_logp[i]
+            log_ratio = d.log_prob(b_act[i]).sum(-1) - b_logp[i]
             ratio = log_ratio.exp()
             a = b_adv[i]
             a = (a - a.mean()) / (a.std() + 1e-8)
@@ -413,11 +481,13 @@ def ppo_update(net: ActorCritic, opt: torch.optim.Optimizer, buf: Rollout, adv: 
             with torch.no_grad():
                 kls.append(float(((ratio - 1.0) - log_ratio).mean()))
                 clips.append(float(((ratio - 1.0).abs() > ppo.clip_coef).float().mean()))
+                ents.append(float(ent))
         if ppo.target_kl is not None and kls and np.mean(kls[-ppo.num_minibatches:]) > ppo.target_kl:
             break
+    spread = float(np.mean(ents)) if net.spec.discrete else float(net.log_std.exp().mean().detach())
     return {"policy_loss": float(pg.detach()), "value_loss": float(vl.detach()),
-            "clip_fraction": float(np.mean(clips)), "approx_kl": float(np.mean(kls)),
-            "std": float(net.log_std.exp().mean().detach())}
+            "clip_fraction": float(np.mean(clips)), "approx_kl": float(np.mean(kls)), "std": spread,
+            "transitions": n}
 
 
 # --------------------------------------------------------------------------- the run
@@ -430,8 +500,7 @@ def versions() -> dict[str, str]:
 
 def _save(out: Path, net: ActorCritic, meta: Mapping[str, Any], resume: Mapping[str, Any],
           rows: Sequence[Mapping[str, Any]]) -> None:
-    with atomic_open(out / AGENT_FILE, "wb") as fh:
-        torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, fh)
+    save_agent(out / AGENT_FILE, net)
     with atomic_open(out / RESUME_FILE, "wb") as fh:
         torch.save(resume, fh)
     if rows:
@@ -442,8 +511,7 @@ def _save(out: Path, net: ActorCritic, meta: Mapping[str, Any], resume: Mapping[
 def _checkpoint(out: Path, net: ActorCritic, steps: int) -> None:
     folder = out / "checkpoints"
     folder.mkdir(exist_ok=True)
-    with atomic_open(folder / f"agent_{steps}.pt", "wb") as fh:
-        torch.save({"spec": net.spec.as_dict(), "state_dict": net.state_dict()}, fh)
+    save_agent(folder / f"agent_{steps}.pt", net)
 
 
 def train(settings: TrainSettings, out: str | Path, *, resume: bool = False, overwrite: bool = False,
@@ -495,8 +563,6 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / CONFIG_FILE, yaml.safe_dump(settings.as_dict(), sort_keys=False))
     S = ppo.num_steps
-    n_crit = spec.n_features + (pv.SIZE if spec.privileged_critic else 0)
-    buf = Rollout(S, n, spec.n_features, n_crit, spec.n_actions)
     t0, start_steps = time.perf_counter(), steps
     snap = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
             "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": start_it - 1, "steps": steps,
@@ -504,6 +570,8 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
     print(f"{PROG}: training from step {steps} (pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log,
           flush=True)
     forced = False
+    held = np.zeros((n, spec.n_actions))
+    clock = np.zeros(n, dtype=np.int64)
     try:
         with stop.polled():
             for it in range(start_it, settings.num_iterations + 1):
@@ -512,29 +580,27 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
                         g.close()
                     generation += 1
                     groups = build_groups(settings, generation)
+                    clock[:] = 0
                 opt.param_groups[0]["lr"] = ppo.learning_rate * (1.0 - (it - 1.0) / settings.num_iterations)
-                stats = FamilyStats()
-                for t in range(S):
+                stats, col = FamilyStats(), Collector(n, ppo.gamma)
+                for _ in range(S):
                     if stop.requested:
                         break
-                    feat, crit = _inputs(net, groups, True)
-                    with torch.no_grad():
-                        d = net.dist(feat)
-                        a = d.sample()
-                        buf.logp[t], buf.val[t] = d.log_prob(a).sum(-1), net.value(crit)
-                    buf.feat[t], buf.crit[t], buf.act[t] = feat, crit, a
-                    r, _term, done, boot = _step_groups(net, groups, a.numpy().astype(np.float64), stats)
-                    rs = torch.as_tensor(scale(r, done), dtype=torch.float32)
-                    buf.rew[t] = rs + ppo.gamma * boot
-                    buf.term[t] = torch.as_tensor(done, dtype=torch.float32)
+                    _decide(net, groups, col, held, clock)
+                    r, _, done, boot = _step_groups(net, groups, held, stats)
+                    col.reward(scale(r, done))
+                    for i in np.flatnonzero(done):
+                        col.close(int(i), True, float(boot[i]))
+                    clock = np.where(done, 0, (clock + 1) % spec.decision_steps)
+                    for i in np.flatnonzero(~done & (clock == 0)):
+                        col.close(int(i), False)
                 if stop.requested:
                     break
                 steps += S * n
                 with torch.no_grad():
-                    _, crit = _inputs(net, groups, False)
-                    nv = net.value(crit)
-                adv = gae(buf.rew, buf.val, nv, buf.term, ppo.gamma, ppo.gae_lambda)
-                losses = ppo_update(net, opt, buf, adv, adv + buf.val, ppo, settings.seed, it)
+                    _, crit = _inputs(net, groups)
+                    batch = col.batch(net.value(crit), ppo.gae_lambda)
+                losses = ppo_update(net, opt, batch, ppo, settings.seed, it)
                 elapsed = time.perf_counter() - t0
                 rows.append({"iteration": it, "timesteps": steps, "wall_s": round(wall0 + elapsed, 1),
                              "steps_per_s": round((steps - start_steps) / elapsed, 1), "generation": generation,

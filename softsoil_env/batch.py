@@ -345,7 +345,7 @@ class EpisodeBatch:
             info["segment_starts_m"], info["segment_terrain_ids"] = self._layout(slot)
         if self.privileged is not None:
             info[pv.INFO_KEY] = self.privileged.values(
-                self.all_slots if slot is None else slot, s.state, s.wheel_state, s.cell_segment, s.scalars,
+                self.all_slots if slot is None else slot, s.state, s.cell_segment, s.scalars,
                 s.tire_table[:, 0::2, st.R_INFLATION])
         info.update(zip(WHEEL_READINGS, wheel))
         info.update(zip(VEHICLE_READINGS, vehicle))

@@ -9,7 +9,7 @@ with ``privileged=True`` every LAV env (single and batched) adds them to ``info`
 :data:`NAMES` (off by default; the observation does not change).
 
 Layout (:func:`layout_table` prints it): for each wheel ``w = 2 * axle + side`` the constants
-of the soil under its contact (the course segment of the soil-memory cell the wheel is on:
+of the soil under its contact (the course segment of the soil-memory cell under the wheel's centre:
 the scattered or drawn soil of this episode, :data:`SOIL_FIELDS`), then the vehicle's
 (:data:`VEHICLE_FIELDS`): its gross weight [N], the grade of the ground under its first axle
 [rad] (the course's ``grade_deg`` plus a slope's grade where the axle is on it), the towed
@@ -31,6 +31,8 @@ from .layout import (
     FIRST_WHEEL,
     N_AXLES,
     N_WHEELS,
+    SC_CELL,
+    SC_ORIGIN,
     SC_SLOPE_COS,
     SC_SLOPE_SIN,
     SC_SLOPE_X0,
@@ -39,7 +41,6 @@ from .layout import (
     SC_TOW_HITCH_X,
     SC_TOW_HITCH_Y,
     SC_TOW_RATE,
-    WS_CELL,
 )
 from .params import TerrainParams
 
@@ -104,8 +105,8 @@ class PrivilegedTable:
         self.gross_weight[slot] = gross_weight
         self.grade[slot] = grade
 
-    def values(self, slots: Any, state: FloatArray, wheel_state: FloatArray, cell_segment: npt.NDArray[np.int64],
-               scalars: FloatArray, pressure: FloatArray) -> FloatArray:
+    def values(self, slots: Any, state: FloatArray, cell_segment: npt.NDArray[np.int64], scalars: FloatArray,
+               pressure: FloatArray) -> FloatArray:
         """The vectors of ``slots`` (an index or an index array), shape ``(len(slots), SIZE)`` or ``(SIZE,)``.
 
         ``pressure``: each slot's tire pressure per axle [Pa].
@@ -113,10 +114,12 @@ class PrivilegedTable:
         idx = np.atleast_1d(np.asarray(slots, dtype=np.int64))
         out = np.empty((len(idx), SIZE))
         n_cells = cell_segment.shape[1]
-        cells = np.clip(wheel_state[idx, :, WS_CELL].astype(np.int64), 0, n_cells - 1)
+        sc = scalars[idx]
+        x_w = state[idx, FIRST_WHEEL:FIRST_WHEEL + N_WHEELS, B_X]
+        cells = np.floor((x_w - sc[:, SC_ORIGIN, None]) / sc[:, SC_CELL, None])
+        cells = np.clip(cells, 0, n_cells - 1).astype(np.int64)
         seg = np.take_along_axis(cell_segment[idx], cells, axis=1)
         out[:, :VEHICLE_START] = self.segments[idx[:, None], seg].reshape(len(idx), VEHICLE_START)
-        sc = scalars[idx]
         x = state[idx, FIRST_WHEEL, B_X]
         on_slope = (x >= sc[:, SC_SLOPE_X0]) & (x <= sc[:, SC_SLOPE_X1]) & (sc[:, SC_SLOPE_X1] > sc[:, SC_SLOPE_X0])
         slope = np.arctan2(sc[:, SC_SLOPE_SIN], sc[:, SC_SLOPE_COS])

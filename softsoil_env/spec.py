@@ -119,6 +119,9 @@ CTIS_RATE_RANGE_KPA_S = (0.1, 50.0)
 #: at the lean-clay 350 kPa). Above the allowed speed the drive fades out, as at the vehicle's
 #: top speed.
 CTIS_SPEED_LIMITS = ((100.0, 30.0), (150.0, 50.0), (250.0, 80.0), (350.0, 100.0))
+#: The torques [fraction of ``max_torque``] that the torque actions -1 and 1 ask for by default: drive only
+#: (a policy's zero action asks for half torque; ``(-1, 1)`` brakes too).
+DEFAULT_TORQUE_RANGE = (0.0, 1.0)
 #: How far [m] a randomised course's slope reaches past its soil memory at either end (:meth:`EpisodeSpec.draw`).
 RANDOMISED_SLOPE_MARGIN = 10.0
 #: What a terrain argument may be (:func:`~softsoil_env.config.terrain_params`): a preset name, a
@@ -283,7 +286,7 @@ class EpisodeSpec:
     """The inflation actions' pressure range [Pa] (action -1 .. 1)."""
     inflation_rate: float = config.kpa_to_pa(CTIS_RATE_KPA_S)
     """The pressure's largest rate of change [Pa/s]."""
-    torque_range: tuple[float, float] = (0.0, 1.0)
+    torque_range: tuple[float, float] = DEFAULT_TORQUE_RANGE
     """The torques [fraction of :attr:`max_torque`] that the torque actions -1 and 1 ask for, linear
     between (:func:`torque_range`): ``(-1, 1)`` drives and brakes, ``(0, 1)`` drives only."""
 
@@ -570,7 +573,7 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
               inflation_rate_kpa_s: float = CTIS_RATE_KPA_S,
               randomisation: str | Path | Randomisation | None = None,
               course: Sequence[tuple[TerrainArg, float]] | None = None,
-              torque_range: tuple[float, float] = (0.0, 1.0), privileged: bool = False) -> EpisodeSpec:
+              torque_range: tuple[float, float] = DEFAULT_TORQUE_RANGE, privileged: bool = False) -> EpisodeSpec:
     """The checked :class:`EpisodeSpec` of the 8x8 env's keyword arguments (documented in
     :class:`~softsoil_env.env.SoftSoilEnv`).
 

@@ -12,6 +12,7 @@ from agents.baselines import (
     AdaptiveSlipPolicy,
     EnvSpec,
     ExtremumSeeker,
+    TorqueRemap,
     make_baseline,
 )
 from agents.common import AgentError, make_env
@@ -72,13 +73,14 @@ def test_output_stays_in_the_slip_range() -> None:
 def test_adaptive_slip_runs_an_episode_on_dry_sand() -> None:
     assert "adaptive_slip" in BASELINES and HULL_SPEED_OBS == 40
     env = make_env(SAND, {"time_limit": 3.0})
-    policy = make_baseline("adaptive_slip", env)
-    assert isinstance(policy, AdaptiveSlipPolicy)
+    remap = make_baseline("adaptive_slip", env)  # in torque fractions, mapped onto the drive-only range
+    assert isinstance(remap, TorqueRemap) and isinstance(remap.inner, AdaptiveSlipPolicy)
+    policy = remap.inner
     obs, info = env.reset(seed=10_000)
     policy.reset(10_000)
     targets, actions = [], []
     while True:
-        a = policy.act(obs, info)
+        a = remap.act(obs, info)
         actions.append(a)
         targets.append(policy.target_slip)
         assert a.shape == (8,) and a.dtype == np.float32 and np.all(np.abs(a) <= 1.0) and np.all(np.isfinite(a))
@@ -90,9 +92,9 @@ def test_adaptive_slip_runs_an_episode_on_dry_sand() -> None:
     assert min(targets) >= p.slip_min and max(targets) <= p.slip_max
     assert len(set(targets)) > 10  # the dither and the search move the target
     # same seed, same actions
-    policy.reset(10_000)
+    remap.reset(10_000)
     obs, info = env.reset(seed=10_000)
-    np.testing.assert_array_equal(policy.act(obs, info), actions[0])
+    np.testing.assert_array_equal(remap.act(obs, info), actions[0])
     env.close()
 
 

@@ -101,7 +101,7 @@ def test_bad_baseline_specs_are_named() -> None:
 
 
 def test_stepped_is_the_papers_profile_shifted_by_its_settling() -> None:
-    env = make_env(SAND)
+    env = make_env(SAND, {"torque_range": (-1.0, 1.0)})  # actions are torque fractions on the signed range
     policy = make_baseline("stepped", env)
     obs, info = env.reset(seed=0)
     scenario = config.load_scenario("paper_stepped")
@@ -502,7 +502,7 @@ def test_dagger_labels_the_learners_states_with_the_teachers_actions() -> None:
     cfg = pt.pretrain_config("test", {"teacher": "slip_control", "steps": 20, "dagger_iterations": 1,
                                       "dagger_steps": 20})
     assert cfg is not None and cfg.dagger_iterations == 1
-    env_kwargs = {"time_limit": 1.0}
+    env_kwargs = {"time_limit": 1.0, "torque_range": (-1.0, 1.0)}  # the zero action: no torque
     _, driven, _, _ = pt.collect(cfg, SAND, env_kwargs, seed=7, gamma=0.9)
     obs, labels, _, episodes = pt.collect(cfg, SAND, env_kwargs, seed=7, gamma=0.9,
                                             learner=lambda o: np.zeros(8, dtype=np.float32), steps=20,

@@ -15,9 +15,9 @@ README = PACKAGE.parent / "README.md"
 #: The README's Architecture table, row by row (modules sharing a row may not import each other).
 ORDER: tuple[tuple[str, ...], ...] = (
     ("layout",), ("params",), ("profiles",), ("config",), ("soil_tire",), ("terrain",), ("contact",),
-    ("backend",), ("vehicle",), ("simulation",), ("task",), ("spec",), ("batch",), ("rendering",),
+    ("backend",), ("vehicle",), ("simulation",), ("task",), ("privileged",), ("spec",), ("batch",), ("rendering",),
     ("env", "vector_env"), ("single_wheel_env",), ("sb3",), ("study",),
-    ("accuracy", "robustness", "benchmark", "presets"),
+    ("accuracy", "robustness", "benchmark", "presets", "retired"),
 )
 
 

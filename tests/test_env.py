@@ -123,10 +123,11 @@ def test_terminates_on_reaching_the_course_end():
 
 
 def test_terminates_when_immobilised():
-    """No torque: after stuck_min_time the vehicle has not moved: terminated with immobilised."""
+    """No torque (action -1, the drive-only range's low end): after stuck_min_time the vehicle has not
+    moved: terminated with immobilised."""
     env = gym.make("SoftSoil/LAV8x8-DrySand-v1")
     env.reset(seed=0)
-    term, trunc, info = _run(env, np.zeros(8, np.float32), 800)
+    term, trunc, info = _run(env, np.full(8, -1.0, np.float32), 800)
     assert term and not trunc and info["immobilised"] and not info["reached_goal"]
     assert info["time_s"] == pytest.approx(20.0, abs=0.06)  # the first check, at stuck_min_time
 
@@ -159,14 +160,15 @@ def test_truncates_only_at_the_time_limit():
 
 @pytest.mark.parametrize("mode,n", [("per_wheel", 8), ("per_axle", 4), ("shared", 1)])
 def test_action_modes(mode, n):
-    """action_mode sets the action size; per-axle and shared torques reach the right wheels."""
+    """action_mode sets the action size; per-axle and shared torques reach the right wheels (the default
+    drive-only range: action a asks for (1 + a) / 2 of max_torque)."""
     env = gym.make("SoftSoil/LAV8x8-v1", action_mode=mode)
     assert env.action_space.shape == (n,)
     env.reset(seed=0)
     a = np.linspace(0.1, 0.8, n).astype(np.float32)
     _, _, _, _, info = env.step(a)
     tq = info["torque_Nm"]
-    expected = {"per_wheel": a, "per_axle": np.repeat(a, 2), "shared": np.full(8, a[0])}[mode] * 3000.0
+    expected = 0.5 * (1.0 + {"per_wheel": a, "per_axle": np.repeat(a, 2), "shared": np.full(8, a[0])}[mode]) * 3000.0
     np.testing.assert_allclose(tq, expected, rtol=1e-6)
 
 

@@ -24,9 +24,9 @@ IDLE = {"stuck_min_time": 100.0, "course_length": 100.0}  # no torque, never imm
 
 
 def _steps_to_end(env: gym.Env, limit: int) -> tuple[int, bool, bool, dict]:
-    zero = np.zeros(env.action_space.shape, np.float32)
+    idle = np.full(env.action_space.shape, -1.0, np.float32)  # no torque on the default drive-only range
     for k in range(1, limit + 1):
-        _, _, term, trunc, info = env.step(zero)
+        _, _, term, trunc, info = env.step(idle)
         if term or trunc:
             return k, term, trunc, info
     return limit, False, False, info
@@ -58,9 +58,9 @@ def test_vector_env_truncates_at_the_env_time_limit(hz: float, limit_s: float, s
     venv = gym.make_vec("SoftSoil/LAV8x8-DrySand-v1", num_envs=2, vectorization_mode="vector_entry_point",
                         control_hz=hz, **kw, **IDLE)
     venv.reset(seed=0)
-    zero = np.zeros((2, 8), np.float32)
+    idle = np.full((2, 8), -1.0, np.float32)
     for k in range(1, steps + 1):
-        _, _, term, trunc, info = venv.step(zero)
+        _, _, term, trunc, info = venv.step(idle)
         assert not term.any()
         if k < steps:
             assert not trunc.any(), k

@@ -263,13 +263,14 @@ def test_inconsistent_arguments_raise_naming_them(kwargs: dict, needle: str) -> 
 def test_the_adaptive_controller_reads_the_hull_speed_past_the_pressures() -> None:
     """With the inflation block in the observation, the adaptive slip controller's acceleration
     signal is still the hull's (its target moves off the dither band as without inflation)."""
-    from agents.baselines import HoldPressure, make_baseline
+    from agents.baselines import HoldPressure, TorqueRemap, make_baseline
 
     targets = {}
     for infl in (False, True):
         env = gym.make("SoftSoil/LAV8x8-DrySand-v1", inflation_control=infl)
         p = make_baseline("adaptive_slip", env)
-        adaptive = p.inner if isinstance(p, HoldPressure) else p
+        adaptive = p.inner if isinstance(p, TorqueRemap) else p
+        adaptive = adaptive.inner if isinstance(adaptive, HoldPressure) else adaptive
         assert adaptive.spec.hull_speed_index == (48 if infl else 40)
         obs, info = env.reset(seed=0)
         p.reset(0)

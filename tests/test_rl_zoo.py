@@ -34,7 +34,7 @@ def test_the_zoo_file_has_a_block_per_registered_id_that_both_tools_read() -> No
         assert {"n_envs", "n_timesteps", "policy", "normalize", "env_kwargs"} <= set(block), env_id
         kw = block["env_kwargs"]
         assert kw["slip_weight"] == 2.0 and kw["energy_weight"] == 0.0 and kw["torque_range"][1] == 1.0
-        assert kw["torque_range"][0] == (0.3 if env_id.endswith(("SandSlope-v0", "Tow-v0")) else 0.0)  # drive only
+        assert kw["torque_range"][0] == (0.3 if env_id.endswith(("SandSlope-v1", "Tow-v1")) else 0.0)  # drive only
         assert gym.make(env_id, **kw).unwrapped.torque_range == tuple(kw["torque_range"])
         gym.make(env_id, **block["env_kwargs"]).close()
         cfg = tc.load_config(ZOO, env_id=env_id)
