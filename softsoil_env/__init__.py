@@ -1,7 +1,7 @@
 """softsoil_env: traction control of an 8x8 wheeled vehicle on soft soil.
 
 Importing the package registers the Gymnasium ids (see :data:`ENV_IDS`), all ``-v1``; the ``-v0``
-names of the earlier release are refused with what changed (:mod:`softsoil_env.retired`).
+names of the earlier release are refused with what changed (:mod:`softsoil_env.envs.retired`).
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ ENV_IDS: dict[str, dict[str, Any]] = {
 SINGLE_WHEEL_ID = "SoftSoil/SingleWheel-v1"
 
 
-#: Each retired id and the id that replaces it (:mod:`softsoil_env.retired` refuses the first).
+#: Each retired id and the id that replaces it (:mod:`softsoil_env.envs.retired` refuses the first).
+RETIRED_ENTRY_POINT = "softsoil_env.envs.retired:retired"
 RETIRED_IDS: dict[str, str] = {env_id.removesuffix("-v1") + "-v0": env_id for env_id in (*ENV_IDS, SINGLE_WHEEL_ID)}
 
 
@@ -44,16 +45,15 @@ def _register() -> None:
     # ``time_limit`` [s] of simulated time, whatever its ``control_hz``.
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point="softsoil_env.env:SoftSoilEnv", kwargs=dict(kwargs),
-                     max_episode_steps=None, vector_entry_point="softsoil_env.vector_env:SoftSoilVectorEnv")
+            register(id=env_id, entry_point="softsoil_env.envs.env:SoftSoilEnv", kwargs=dict(kwargs),
+                     max_episode_steps=None, vector_entry_point="softsoil_env.envs.vector_env:SoftSoilVectorEnv")
     if SINGLE_WHEEL_ID not in registry:
-        register(id=SINGLE_WHEEL_ID, entry_point="softsoil_env.single_wheel_env:SingleWheelEnv",
+        register(id=SINGLE_WHEEL_ID, entry_point="softsoil_env.envs.single_wheel_env:SingleWheelEnv",
                  max_episode_steps=None)
     for old_id, new_id in RETIRED_IDS.items():
         if old_id not in registry:
-            register(id=old_id, entry_point="softsoil_env.retired:retired", kwargs={"old_id": old_id, "new_id": new_id},
-                     max_episode_steps=None, vector_entry_point="softsoil_env.retired:retired",
-                     disable_env_checker=True)
+            register(id=old_id, entry_point=RETIRED_ENTRY_POINT, kwargs={"old_id": old_id, "new_id": new_id},
+                     max_episode_steps=None, vector_entry_point=RETIRED_ENTRY_POINT, disable_env_checker=True)
 
 
 _register()

@@ -1,4 +1,4 @@
-"""The generalist policy (agents.generalist): its inner loop is the slip controller's PI bit for bit,
+"""The generalist policy (agents.controllers.generalist): its inner loop is the slip controller's PI bit for bit,
 its features are the same in a batch and alone, a saved policy loads without unpickling classes and
 resolves by its directory, and a tiny training runs, stops and reproduces."""
 
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import torch
 
-from agents import generalist as gl
-from agents.baselines import EnvSpec, make_baseline
 from agents.common import make_env
-from agents.evaluate import SpacesMismatch, load_trained
+from agents.controllers import generalist as gl
+from agents.controllers.baselines import EnvSpec, make_baseline
+from agents.evaluation.evaluate import SpacesMismatch, load_trained
 
 
 def _run_pi_against_baseline(env_id: str, kwargs: dict, steps: int, target: float) -> None:

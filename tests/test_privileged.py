@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import softsoil_env  # noqa: F401  (registers the ids)
-from softsoil_env import privileged as pv
+from softsoil_env.envs import privileged as pv
 from softsoil_env.params import G
 
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import softsoil_env
-from softsoil_env.retired import RetiredEnvError
+from softsoil_env.envs.retired import RetiredEnvError
 
 ALL_IDS = [*softsoil_env.ENV_IDS, softsoil_env.SINGLE_WHEEL_ID]
 

@@ -1,7 +1,7 @@
 # The drive-only generalist (agents/policies/generalist): PPO over the whole range the LAV envs
-# accept (agents.task_mix), a network over the observation history setting the target slips of
-# the slip controller's PI (agents.generalist). Trained by:
-#   python -m agents.train_generalist --config configs/agents/generalist.yaml --out runs/generalist
+# accept (agents.training.task_mix), a network over the observation history setting the target slips of
+# the slip controller's PI (agents.controllers.generalist). Trained by:
+#   python -m agents.training.train_generalist --config configs/agents/generalist.yaml --out runs/generalist
 # Plain data only (lists of ints, names): docs/experiments.md has what was tried.
 seed: 11
 total_timesteps: 3000000
