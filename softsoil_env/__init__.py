@@ -35,8 +35,9 @@ ENV_IDS: dict[str, dict[str, Any]] = {
 SINGLE_WHEEL_ID = "SoftSoil/SingleWheel-v1"
 
 
-#: Each retired id and the id that replaces it (:mod:`softsoil_env.envs.retired` refuses the first).
+#: The entry point of the retired ids, single and vector (it raises, naming the successor and the changes).
 RETIRED_ENTRY_POINT = "softsoil_env.envs.retired:retired"
+#: Each retired id and the id that replaces it (:mod:`softsoil_env.envs.retired` refuses the first).
 RETIRED_IDS: dict[str, str] = {env_id.removesuffix("-v1") + "-v0": env_id for env_id in (*ENV_IDS, SINGLE_WHEEL_ID)}
 
 

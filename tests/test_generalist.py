@@ -104,3 +104,53 @@ def test_a_saved_policy_loads_with_weights_only_and_refuses_other_spaces(tmp_pat
     assert a.shape == (8,) and np.all(np.abs(a) <= 1.0)
     with pytest.raises(SpacesMismatch, match="without inflation control"):
         load_trained(tmp_path / "p", make_env("SoftSoil/LAV8x8-DrySand-v1", {"inflation_control": True}))
+
+
+TINY = {
+    "seed": 3, "total_timesteps": 240, "checkpoint_every": 1,
+    "spec": {"control": "modes", "history": 3, "net_arch": [8], "decision_steps": 2},
+    "mix": {"groups": 2, "envs_per_group": 2, "regroup_every": 1,
+            "shares": {"preset": 1.0, "benchmark": 1.0}, "env_kwargs": {"time_limit": 2.0, "stuck_min_time": 1.0}},
+    "ppo": {"num_steps": 20, "num_minibatches": 2, "update_epochs": 2},
+}
+
+
+def test_a_tiny_training_is_the_same_twice_and_loads_as_a_policy(tmp_path: Path) -> None:
+    """Same config, same seed: the same weights and normalisation bit for bit (three updates, a redraw of the
+    groups at each); the run's meta records steps, wall time and versions; the result evaluates as a policy."""
+    from agents.training import train_generalist as tg
+
+    settings = tg.settings_from_dict(TINY)
+    metas = [tg.train(settings, tmp_path / name, log=open("/dev/null", "w")) for name in ("a", "b")]
+    a = torch.load(tmp_path / "a" / gl.AGENT_FILE, weights_only=True)
+    b = torch.load(tmp_path / "b" / gl.AGENT_FILE, weights_only=True)
+    assert a["spec"] == b["spec"]
+    for key, value in a["state_dict"].items():
+        assert torch.equal(value, b["state_dict"][key]), key
+    assert metas[0]["timesteps"] == 240 and metas[0]["iterations"] == 3 and not metas[0]["interrupted"]
+    assert metas[0]["steps_per_s"] > 0 and "torch" in metas[0]["versions"]
+    assert sorted(p.name for p in (tmp_path / "a" / "checkpoints").iterdir()) == \
+        ["agent_160.pt", "agent_240.pt", "agent_80.pt"]
+    env = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"time_limit": 1.0})
+    policy = load_trained(tmp_path / "a", env)
+    obs, info = env.reset(seed=0)
+    policy.reset(0)
+    actions = []
+    for _ in range(6):
+        actions.append(policy.act(obs, info))
+        obs, _, _, _, info = env.step(actions[-1])
+    assert all(a.shape == (8,) for a in actions)
+
+
+def test_the_config_is_checked_by_key(tmp_path: Path) -> None:
+    from agents.common import AgentError
+    from agents.training import train_generalist as tg
+
+    with pytest.raises(AgentError, match=r"unknown key\(s\) \['sped'\]"):
+        tg.settings_from_dict({**TINY, "sped": 1})
+    with pytest.raises(AgentError, match=r"mix.shares: unknown famil"):
+        tg.settings_from_dict({**TINY, "mix": {**TINY["mix"], "shares": {"moon": 1.0}}})
+    with pytest.raises(AgentError, match="history = 0"):
+        tg.settings_from_dict({**TINY, "spec": {**TINY["spec"], "history": 0}})
+    assert tg.main(["--config", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert not (tmp_path / "o").exists()
