@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import dataclasses
 import io
 import json
 import re
@@ -578,137 +577,48 @@ def test_shipped_configs_load_in_the_rl_zoo_layout(name: str) -> None:
     make_env(cfg.env_id, cfg.env_kwargs).close()
 
 
-def _shipped_policy_and_config(name: str) -> tuple[Path, tc.TrainConfig]:
-    """A shipped policy's folder and its training config, checked to belong together: its config.yaml is
-    the shipped config, and its meta.json records that config's env id, env kwargs and seed."""
-    folder = Path(__file__).resolve().parents[1] / "agents" / "policies" / name
-    shipped = config.preset_dir("agents") / f"{name}.yaml"
-    assert (folder / "config.yaml").read_text() == shipped.read_text()
-    cfg = tc.load_config(shipped)
-    meta = json.loads((folder / "meta.json").read_text())
-    assert meta["env_id"] == cfg.env_id and meta["env_kwargs"] == cfg.env_kwargs and meta["seed"] == cfg.seed
-    assert meta.get("mixture", []) == [dataclasses.asdict(p) for p in cfg.mixture]
-    return folder, cfg
-
-
-@pytest.mark.parametrize("name", ["ppo_dry_sand", "ppo_lean_clay", "ppo_mixed"])
-def test_shipped_policies_match_their_configs_and_drive(name: str) -> None:
-    """Each shipped policy: its config.yaml is the shipped config, its meta.json records
-    that config's env kwargs and seed, it loads as a bounded-mean PPO policy for its env,
-    and in the first 5 s it gets further than the paper's stepped torque (which holds
-    1 % of T_max for its first 4 s) without any wheel above the 20 % threshold. (They
-    were trained on the model before slip-sinkage and bulldozing: on dry sand they now
-    creep off the start, 0.2-0.5 m in 5 s, where they covered tens of metres; the
-    training page's tables report them on the present model.)"""
-    from agents.nets import TanhMeanPolicy
-
-    folder, cfg = _shipped_policy_and_config(name)
-    env = make_env(cfg.env_id, {"time_limit": 5.0})
-    policy = ev.load_trained(folder, env)
-    assert isinstance(policy, ev.TrainedPolicy) and isinstance(policy.model.policy, TanhMeanPolicy)
-    learned = metrics.run_episode(env, policy, 10_000, name)
-    stepped = metrics.run_episode(env, make_baseline("stepped", env), 10_000, "stepped")
-    assert learned.distance_m > stepped.distance_m + 0.1 and learned.excess_slip_time_s == 0.0
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "policies"
+"""SB3 policy directories trained on the -v0 ids (drive and brake, (-1, 1); or their own torque_range), kept
+as fixtures of the loaders and adapters, not shipped."""
 
 
 @pytest.mark.parametrize(("name", "kwargs", "n_actions"), [
     ("ppo_generalist_drive", {}, 8),
-    ("ppo_generalist_mix", {}, 8),
-    ("ppo_generalist_mix_stuck", {}, 8),
-    ("ppo_generalist_mix_inflation", {"inflation_control": True, "inflation_mode": "vehicle"}, 9),
     ("ppo_generalist_inflation", {"inflation_control": True, "inflation_mode": "vehicle"}, 9)])
-def test_the_drive_only_generalists_match_their_configs_and_drive_on_any_torque_range(
+def test_a_policy_trained_on_its_own_torque_range_asks_for_the_same_torques_on_any(
         name: str, kwargs: dict, n_actions: int) -> None:
-    """The generalists from scratch: config.yaml is the shipped config, meta.json its env kwargs
-    (drive only, 0.3..1 of full torque) and seed; by short name each loads on the default range
-    through TorqueRemap and on its own range as itself, and asks for the same torques on both
-    (the same distance over 4 s of a randomised episode, from rest)."""
-    _, cfg = _shipped_policy_and_config(name)
-    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v1"
-    assert cfg.env_kwargs["torque_range"] == [0.3, 1.0]
+    """An SB3 policy trained drive only on 0.3..1 of full torque (its meta.json's env kwargs) loads on the
+    default range through TorqueRemap and on its own range as itself, and asks for the same torques on
+    both (the same distance over 4 s of a randomised episode, from rest)."""
+    folder = FIXTURES / name
+    assert json.loads((folder / "meta.json").read_text())["env_kwargs"]["torque_range"] == [0.3, 1.0]
     distances = []
     for extra in ({}, {"torque_range": (0.3, 1.0)}):
-        env = make_env(cfg.env_id, {"time_limit": 4.0, **kwargs, **extra})
-        policy = ev.resolve_policy(name, env)
+        env = make_env("SoftSoil/LAV8x8-Randomised-v1", {"time_limit": 4.0, **kwargs, **extra})
+        policy = ev.resolve_policy(str(folder), env)
         assert isinstance(policy, ev.TorqueRemap if not extra else ev.TrainedPolicy)
         assert env.action_space.shape == (n_actions,)
-        distances.append(metrics.run_episode(env, policy, 10_003, name).distance_m)  # one both drive in 4 s
+        distances.append(metrics.run_episode(env, policy, 10_003, name).distance_m)
         env.close()
     assert distances[0] > 1.0 and distances[0] == pytest.approx(distances[1], abs=1e-3)
 
 
-def test_the_residual_inflation_generalist_is_the_schedule_corrected_and_deflates_on_sand() -> None:
-    """ppo_generalist_residual_inflation: its config.yaml is the shipped config and meta.json records
-    its residual (on the inflation schedule, scale 0.5); by short name it loads as a ResidualPolicy on
-    SandSlope with inflation control from 138 kPa, asks for other actions than the bare schedule
-    on the same observations (the trained network's share, at most 0.5; its last_departure is
-    that share, against a schedule run beside it), deflates the tires on
-    the sand at the CTIS rate (its fixed-pressure twin holds 138 kPa), and repeats itself on a seed."""
-    from agents.controllers.residual import ResidualPolicy
-
-    name = "ppo_generalist_residual_inflation"
-    folder, cfg = _shipped_policy_and_config(name)
-    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v1" and cfg.env_kwargs["inflation_control"] is True
-    assert json.loads((folder / "meta.json").read_text())["residual"] == {"base": "inflation_schedule",
-                                                                          "scale": 0.5}
-    env = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"inflation_control": True, "inflation_mode": "vehicle",
-                                                    "inflation_kpa": 138.0, "time_limit": 8.0})
-    runs = []
-    for _ in range(2):
-        policy = ev.resolve_policy(name, env)
-        assert isinstance(policy, ResidualPolicy)
-        schedule = make_baseline("inflation_schedule", env)
-        obs, info = env.reset(seed=10_000)
-        policy.reset(10_000)
-        schedule.reset(10_000)
-        actions, gaps, pressures = [], [], []
-        while True:
-            a = np.asarray(policy.act(obs, info))
-            base = np.clip(np.asarray(schedule.act(obs, info), dtype=np.float64), -1.0, 1.0)
-            assert policy.last_departure is not None  # its own measure agrees with a schedule run beside it
-            np.testing.assert_allclose(policy.last_departure, a - base, atol=1e-6)
-            gaps.append(float(np.max(np.abs(policy.last_departure))))
-            actions.append(a)
-            obs, _, terminated, truncated, info = env.step(a)
-            pressures.append(float(np.min(info["inflation_Pa"])))
-            if terminated or truncated:
-                break
-        runs.append(np.array(actions))
-        assert 0.02 < float(np.mean(gaps)) and max(gaps) <= 0.5 + 1e-9
-        # from 138 kPa at the default 0.7 kPa/s: 5.6 kPa in 8 s at the most
-        assert 138e3 - 0.7e3 * 8.0 - 1e-6 <= pressures[-1] < 138e3 - 2e3
-    env.close()
-    assert np.array_equal(runs[0], runs[1])
-
-
-def test_the_shipped_generalist_loads_by_short_name_and_drives_randomised_soil() -> None:
-    """ppo_generalist: its config.yaml is the shipped config and meta.json records its env,
-    kwargs and seed; by its short name it loads as a bounded-mean PPO policy on
-    SoftSoil/LAV8x8-Randomised-v1 and drives 40 steps (2 s) with actions inside [-1, 1],
-    the same actions on the same seed."""
+def test_a_v0_policy_asks_for_its_signed_torques_on_a_v1_env() -> None:
+    """A policy trained on a -v0 id (no torque_range in its env kwargs: that id's (-1, 1)) runs on the -v1
+    default through TorqueRemap, and on a signed env as itself, with the same torques (same distance)."""
     from agents.nets import TanhMeanPolicy
 
-    name = "ppo_generalist"
-    _, cfg = _shipped_policy_and_config(name)
-    assert cfg.env_id == "SoftSoil/LAV8x8-Randomised-v1"
-    runs = []
-    for _ in range(2):
-        env = make_env(cfg.env_id, {"time_limit": 2.0})
-        policy = ev.resolve_policy(name, env)
-        assert isinstance(policy, ev.TrainedPolicy) and isinstance(policy.model.policy, TanhMeanPolicy)
-        obs, info = env.reset(seed=10_000)
-        policy.reset(10_000)
-        actions = []
-        for _ in range(40):
-            a = np.asarray(policy.act(obs, info))
-            assert a.shape == (8,) and np.all(np.abs(a) <= 1.0)
-            actions.append(a)
-            obs, _, terminated, truncated, info = env.step(a)
-            if terminated or truncated:
-                break
-        env.close()
-        runs.append(np.stack(actions))
-    assert len(runs[0]) >= 20 and np.array_equal(runs[0], runs[1])
+    folder = FIXTURES / "ppo_dry_sand"
+    assert ev.trained_torque_range(ev.read_meta(folder)) == (-1.0, 1.0)
+    distances = []
+    for extra in ({}, {"torque_range": (-1.0, 1.0)}):
+        env = make_env(SAND, {"time_limit": 5.0, **extra})
+        policy = ev.load_trained(folder, env)
+        inner = policy.inner if isinstance(policy, ev.TorqueRemap) else policy
+        assert isinstance(policy, ev.TorqueRemap) != bool(extra)
+        assert isinstance(inner, ev.TrainedPolicy) and isinstance(inner.model.policy, TanhMeanPolicy)
+        distances.append(metrics.run_episode(env, policy, 10_000, "p").distance_m)
+    assert distances[0] == pytest.approx(distances[1], abs=1e-3)
 
 
 @pytest.mark.parametrize(("change", "message"), [

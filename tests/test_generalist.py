@@ -154,3 +154,42 @@ def test_the_config_is_checked_by_key(tmp_path: Path) -> None:
         tg.settings_from_dict({**TINY, "spec": {**TINY["spec"], "history": 0}})
     assert tg.main(["--config", str(tmp_path / "none.yaml"), "--out", str(tmp_path / "o")]) == 2
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(("name", "kwargs", "n_actions"), [
+    ("generalist", {}, 8), ("generalist_inflation", {"inflation_control": True}, 12)])
+def test_a_shipped_generalist_is_its_config_and_drives(name: str, kwargs: dict, n_actions: int) -> None:
+    """A shipped generalist: its config.yaml is the shipped config, its meta.json records that config's
+    settings and spec and what the run did; by short name it loads (weights only) on an env without
+    privileged information and climbs the first metres of SandSlope, the same actions on the same seed."""
+    import json
+
+    from agents.common import POLICIES_DIR
+    from agents.evaluation.evaluate import resolve_policy
+    from agents.training import train_generalist as tg
+    from softsoil_env import config
+
+    folder = POLICIES_DIR / name
+    shipped = config.preset_dir("agents") / f"{name}.yaml"
+    assert (folder / "config.yaml").read_text() == shipped.read_text()
+    meta = json.loads((folder / "meta.json").read_text())
+    settings = tg.load_settings(shipped)
+    assert meta["algo"] == gl.GENERALIST_ALGO and meta["config"] == settings.as_dict()
+    assert meta["spec"] == settings.spec.as_dict() and not meta["interrupted"]
+    assert meta["timesteps"] >= settings.total_timesteps - settings.batch_size and meta["steps_per_s"] > 0
+    runs = []
+    for _ in range(2):
+        env = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"time_limit": 6.0, **kwargs})
+        policy = resolve_policy(name, env)
+        assert isinstance(policy, gl.GeneralistPolicy) and env.action_space.shape == (n_actions,)
+        obs, info = env.reset(seed=10_000)
+        policy.reset(10_000)
+        actions = []
+        while True:
+            actions.append(policy.act(obs, info))
+            obs, _, term, trunc, info = env.step(actions[-1])
+            if term or trunc:
+                break
+        runs.append(np.stack(actions))
+        assert info["position_m"] > 3.0 and not info["immobilised"]
+    np.testing.assert_array_equal(runs[0], runs[1])

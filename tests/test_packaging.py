@@ -87,31 +87,25 @@ def test_each_console_script_is_a_main_taking_argv(script: str) -> None:
 def test_shipped_policies_resolve_by_short_name_from_any_directory(tmp_path: Path,
                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.chdir(tmp_path)
-    assert common.shipped_policies() == ["ppo_dry_sand", "ppo_generalist", "ppo_generalist_drive",
-                                         "ppo_generalist_inflation", "ppo_generalist_mix",
-                                         "ppo_generalist_mix_inflation", "ppo_generalist_mix_stuck",
-                                         "ppo_generalist_residual_inflation",
-                                         "ppo_lean_clay", "ppo_mixed"]
-    assert common.policy_dir("ppo_dry_sand") == ROOT / "agents" / "policies" / "ppo_dry_sand"
+    assert common.shipped_policies() == ["generalist", "generalist_inflation"]
+    assert common.policy_dir("generalist") == ROOT / "agents" / "policies" / "generalist"
     assert common.policy_dir("ppo_nothing") is None
-    assert common.policy_dir("sub/ppo_dry_sand") is None  # a path is a path, not a short name
-    (tmp_path / "ppo_dry_sand").mkdir()
-    assert common.policy_dir("ppo_dry_sand") == Path("ppo_dry_sand")  # a directory here wins
-    assert common.policy_dir(str(ROOT / "agents" / "policies" / "ppo_mixed")) == ROOT / "agents" / "policies" / \
-        "ppo_mixed"
+    assert common.policy_dir("sub/generalist") is None  # a path is a path, not a short name
+    (tmp_path / "generalist").mkdir()
+    assert common.policy_dir("generalist") == Path("generalist")  # a directory here wins
+    assert common.policy_dir(str(ROOT / "agents" / "policies" / "generalist_inflation")) == \
+        ROOT / "agents" / "policies" / "generalist_inflation"
 
 
 def test_an_unknown_policy_names_the_shipped_ones(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from agents.controllers.generalist import GeneralistPolicy
+
     monkeypatch.chdir(tmp_path)
     env = common.make_env(common.DEFAULT_ENV_ID, {"time_limit": 1.0})
-    shipped = (r"'ppo_dry_sand', 'ppo_generalist', 'ppo_generalist_drive', 'ppo_generalist_inflation', "
-               r"'ppo_generalist_mix', 'ppo_generalist_mix_inflation', 'ppo_generalist_mix_stuck', "
-               r"'ppo_generalist_residual_inflation', "
-               r"'ppo_lean_clay', 'ppo_mixed'")
-    with pytest.raises(common.AgentError, match=r"'ppo_nothing'.*" + shipped):
+    with pytest.raises(common.AgentError, match=r"'ppo_nothing'.*'generalist', 'generalist_inflation'"):
         ev.resolve_policy("ppo_nothing", env)
-    policy = ev.resolve_policy("ppo_lean_clay", common.make_env("SoftSoil/LAV8x8-LeanClay-v1", {"time_limit": 1.0}))
-    assert isinstance(policy, ev.TrainedPolicy) and policy.name == "ppo_lean_clay"
+    policy = ev.resolve_policy("generalist", common.make_env("SoftSoil/LAV8x8-LeanClay-v1", {"time_limit": 1.0}))
+    assert isinstance(policy, GeneralistPolicy) and policy.name == "generalist"
 
 
 def _renamed_model(src: Path, dst: Path, module: str) -> None:
@@ -139,7 +133,7 @@ def test_a_bounded_mean_model_loads_under_the_other_import_name(tmp_path: Path,
 
     from agents.nets import TanhMeanPolicy, saved_policy_objects
 
-    shipped = ROOT / "agents" / "policies" / "ppo_dry_sand" / common.MODEL_FILE
+    shipped = ROOT / "tests" / "fixtures" / "policies" / "ppo_dry_sand" / common.MODEL_FILE
     assert saved_policy_objects(shipped) == {"policy_class": TanhMeanPolicy}
     renamed = tmp_path / "model.zip"
     _renamed_model(shipped, renamed, "softsoil_agents.nets")

@@ -10,11 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.common import make_env, policy_dir
+from agents.common import make_env
 from agents.evaluation import policy_table as pt
 from agents.evaluation.evaluate import load_trained
 from softsoil_env.config import load_randomisation
 from softsoil_env.params import Randomisation
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "policies"
+"""SB3 policies trained on the -v0 ids, kept as fixtures of the adapters (not shipped)."""
+SAND_POLICY = str(FIXTURES / "ppo_dry_sand")
 
 
 def _row(success: float, go: float, distance: float, energy: float, policy: str = "p") -> dict[str, object]:
@@ -95,8 +99,8 @@ def test_fixed_pressure_holds_the_starting_pressure_and_passes_the_torques() -> 
     assert info["inflation_Pa"] == pytest.approx(np.full(8, 200e3), rel=1e-8)  # float32 actions: within 1 mPa
     assert fixed.label == "full" + pt.FIXED_MARK
     # a policy trained without inflation control has no fixed-pressure twin (its held-pressure row is that)
-    assert pt.fixed_pressure_for("ppo_dry_sand", env) is None
-    assert pt.fixed_pressure_for("ppo_dry_sand", make_env("SoftSoil/LAV8x8-SandSlope-v1", {})) is None
+    assert pt.fixed_pressure_for(SAND_POLICY, env) is None
+    assert pt.fixed_pressure_for(SAND_POLICY, make_env("SoftSoil/LAV8x8-SandSlope-v1", {})) is None
 
 
 def test_the_heldout_randomisation_lies_outside_the_training_ranges() -> None:
@@ -149,10 +153,10 @@ def test_the_held_pressure_adapter_is_exact() -> None:
     plain = make_env("SoftSoil/LAV8x8-SandSlope-v1", {})
     infl = make_env("SoftSoil/LAV8x8-SandSlope-v1", {"inflation_control": True})
     try:
-        ref = load_trained(policy_dir("ppo_dry_sand"), plain, "ppo_dry_sand")
-        adapted = pt.trained_for("ppo_dry_sand", infl)
-        assert isinstance(adapted, pt.HeldPressureAdapter) and adapted.label == "ppo_dry_sand (held pressure)"
-        assert pt.trained_for("ppo_dry_sand", plain) is not None
+        ref = load_trained(Path(SAND_POLICY), plain, SAND_POLICY)
+        adapted = pt.trained_for(SAND_POLICY, infl)
+        assert isinstance(adapted, pt.HeldPressureAdapter) and adapted.label == SAND_POLICY + " (held pressure)"
+        assert pt.trained_for(SAND_POLICY, plain) is not None
         o1, i1 = plain.reset(seed=10000)
         o2, i2 = infl.reset(seed=10000)
         p0 = np.array(i2["inflation_Pa"])
@@ -182,13 +186,15 @@ def _table_rows(text: str) -> dict[tuple[str, str], list[str]]:
 
 
 def test_a_tiny_policy_table(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """2 episodes of a baseline pair and a shipped policy on a task with inflation control (the adapter),
-    a held-out soil (marked) and a per-axle task (the 8-action policy's row n/a, not dropped)."""
+    """2 episodes of a baseline pair and a trained policy (a directory here: the name resolves from the
+    working directory) on a task with inflation control (the adapter), a held-out soil (marked) and a
+    per-axle task (the 8-action policy's row n/a, not dropped)."""
+    monkeypatch.chdir(FIXTURES)
     per_axle = ("SandSlope per axle", "SoftSoil/LAV8x8-SandSlope-v1", {"action_mode": "per_axle", "time_limit": 5.0})
     monkeypatch.setattr(pt, "ALL_TASKS", (*pt.ALL_TASKS, per_axle))
     rc = pt.main(["--episodes", "2", "--tasks", "SandSlope + inflation", "HeavyClay 16 klb 60 kPa",
                   "SandSlope per axle", "--baselines", "inflation_schedule", "slip_control", "--shipped",
-                  "ppo_dry_sand", "--out", str(tmp_path)])
+                  "--policy", "ppo_dry_sand", "--out", str(tmp_path)])
     assert rc == 0
     text = (tmp_path / "policy_table.md").read_text()
     rows = _table_rows(text)
@@ -219,7 +225,7 @@ def test_a_stopped_policy_table_keeps_its_completed_rows(tmp_path: Path, repeat:
 
     log = tmp_path / "log.txt"
     argv = ["--episodes", "3", "--tasks", "Tow", "--baselines", "stepped", "slip_control",
-            "--shipped", "ppo_dry_sand", "--out", str(tmp_path / "out")]
+            "--shipped", "--policy", SAND_POLICY, "--out", str(tmp_path / "out")]
     rc = signal_run("agents.evaluation.policy_table", argv, log, "a finished row", lambda: "done: " in log.read_text(),
                     signal.SIGTERM, repeat=repeat)
     # -15: the second signal came after the files were written, when the default handler was back
@@ -233,7 +239,7 @@ def test_jobs_give_the_same_table_as_one_process(tmp_path: Path) -> None:
     """``--jobs 2`` (the tasks in two spawned workers) writes the CSV of one process byte for byte, a
     trained policy's rows included; ``--jobs 0`` is a usage error naming it."""
     argv = ["--episodes", "2", "--tasks", "SandSlope", "Tow", "--baselines", "constant", "slip_control",
-            "--shipped", "ppo_generalist_mix"]
+            "--shipped", "--policy", str(FIXTURES / "ppo_generalist_drive")]
     assert pt.main([*argv, "--out", str(tmp_path / "one")]) == 0
     assert pt.main([*argv, "--jobs", "2", "--out", str(tmp_path / "two")]) == 0
     one = (tmp_path / "one" / "policy_table.csv").read_bytes()
@@ -279,7 +285,7 @@ def test_bad_input_is_refused_before_any_episode(tmp_path: Path, capsys: pytest.
 
 
 def test_a_vehicle_pressure_policy_on_a_per_axle_task_is_exact() -> None:
-    """AxlesFromVehicle: the shipped inflation generalist (one pressure for the vehicle) on the per-axle
+    """AxlesFromVehicle: a policy trained with one pressure for the vehicle (a fixture) on the per-axle
     env drives the episode it drives on the vehicle-mode env, bit for bit; so does its fixed-pressure twin."""
     from agents.evaluation.evaluate import resolve_policy
     from agents.evaluation.metrics import run_episode
@@ -287,12 +293,13 @@ def test_a_vehicle_pressure_policy_on_a_per_axle_task_is_exact() -> None:
     kw = {"inflation_control": True, "time_limit": 6.0}
     axles = make_env("SoftSoil/LAV8x8-Randomised-v1", kw)
     vehicle = make_env("SoftSoil/LAV8x8-Randomised-v1", {**kw, "inflation_mode": "vehicle"})
-    adapted = pt.trained_for("ppo_generalist_inflation", axles)
+    vehicle_policy = str(FIXTURES / "ppo_generalist_inflation")
+    adapted = pt.trained_for(vehicle_policy, axles)
     assert isinstance(adapted, pt.AxlesFromVehicle) and axles.action_space.shape == (12,)
     a = run_episode(axles, adapted, 10_003, "a")
-    b = run_episode(vehicle, resolve_policy("ppo_generalist_inflation", vehicle), 10_003, "b")
+    b = run_episode(vehicle, resolve_policy(vehicle_policy, vehicle), 10_003, "b")
     assert a.distance_m == b.distance_m and a.energy_per_m_J == b.energy_per_m_J and a.distance_m > 1.0
-    assert isinstance(pt.fixed_pressure_for("ppo_generalist_inflation", axles), pt.FixedPressure)
+    assert isinstance(pt.fixed_pressure_for(vehicle_policy, axles), pt.FixedPressure)
 
 
 def test_env_kwargs_reach_every_task_and_a_bad_one_is_refused_first(tmp_path: Path) -> None:

@@ -180,5 +180,5 @@ def test_the_departure_command_names_a_policy_that_is_not_a_residual(capsys: pyt
 
     assert main(["slip_control", "--env", ENV, "--episodes", "1"]) == 2
     assert "'slip_control': not a residual policy" in capsys.readouterr().err
-    assert main(["ppo_generalist_residual_inflation", "--episodes", "0"]) == 2
+    assert main(["slip_control", "--episodes", "0"]) == 2
     assert "--episodes 0" in capsys.readouterr().err

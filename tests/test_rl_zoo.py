@@ -123,14 +123,18 @@ def test_zoo_eval_evaluates_the_run_beside_a_baseline_on_the_blocks_env_kwargs(z
     env.close()
     assert float(rows[0]["distance_m"]) == pytest.approx(info["position_m"], abs=1e-3)
     assert (out / zoo_eval.COMPACT_FILE).read_text(encoding="utf-8").count("\n| `") == 2
-    # the drive-only policy on the id's default torque range asks for the same torques (TorqueRemap)
+    # the drive-only policy on a signed torque range asks for the same torques (TorqueRemap); on the
+    # id's default range (drive only, as the block's) it runs as it is
     from agents.evaluation.evaluate import TorqueRemap, load_trained
     from agents.evaluation.metrics import run_episode
 
-    plain = make_env(ZOO_ENV, {k: v for k, v in block["env_kwargs"].items() if k != "torque_range"})
-    remapped = load_trained(out / zoo_eval.POLICY_DIR, plain)
-    assert isinstance(remapped, TorqueRemap) and plain.unwrapped.torque_range == (-1.0, 1.0)
-    episode = run_episode(plain, remapped, seed=10000, label="remapped")
+    default = make_env(ZOO_ENV, {k: v for k, v in block["env_kwargs"].items() if k != "torque_range"})
+    assert default.unwrapped.torque_range == (0.0, 1.0)
+    assert not isinstance(load_trained(out / zoo_eval.POLICY_DIR, default), TorqueRemap)
+    signed = make_env(ZOO_ENV, {**block["env_kwargs"], "torque_range": (-1.0, 1.0)})
+    remapped = load_trained(out / zoo_eval.POLICY_DIR, signed)
+    assert isinstance(remapped, TorqueRemap)
+    episode = run_episode(signed, remapped, seed=10000, label="remapped")
     assert episode.distance_m == pytest.approx(info["position_m"], abs=1e-3)
 
 

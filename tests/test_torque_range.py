@@ -131,12 +131,13 @@ def test_a_bad_torque_range_in_a_policys_meta_is_a_clear_error(tmp_path) -> None
     """load_trained reads the training range from meta.json: a reversed one names the file's value."""
     import json
     import shutil
+    from pathlib import Path
 
-    from agents.common import AgentError, policy_dir
+    from agents.common import AgentError
     from agents.evaluation.evaluate import load_trained
 
     d = tmp_path / "policy"
-    shutil.copytree(policy_dir("ppo_generalist_drive"), d)
+    shutil.copytree(Path(__file__).resolve().parent / "fixtures" / "policies" / "ppo_generalist_drive", d)
     meta = json.loads((d / "meta.json").read_text())
     meta["env_kwargs"]["torque_range"] = [1.0, 0.3]
     (d / "meta.json").write_text(json.dumps(meta))

@@ -111,10 +111,8 @@ EXCLUDED = (
 )
 ALL_TASKS = TASKS + HELDOUT_TASKS
 HELDOUT = frozenset(label for label, _, _ in HELDOUT_TASKS)
-#: The shipped policies run by default (``--shipped``): the per-soil ones and the generalists.
-TRAINED = ("ppo_dry_sand", "ppo_lean_clay", "ppo_mixed", "ppo_generalist", "ppo_generalist_drive",
-           "ppo_generalist_inflation", "ppo_generalist_mix", "ppo_generalist_mix_inflation",
-           "ppo_generalist_mix_stuck", "ppo_generalist_residual_inflation")
+#: The shipped policies run by default (``--shipped``): the generalist, drive only and with inflation control.
+TRAINED = ("generalist", "generalist_inflation")
 NA_SPACES = "n/a (spaces differ)"
 ADAPTED_MARK = " (held pressure)"
 """Appended to a trained policy's name on the rows it runs through the :class:`PressureBlind` adapter."""

@@ -8,8 +8,8 @@
 #   python -m agents.training.train_generalist --config configs/agents/generalist.yaml --out runs/generalist
 # docs/experiments.md ("A generalist over the whole range") has what was tried and the numbers.
 # Plain data only (lists of numbers, names).
-seed: 21
-total_timesteps: 6000000
+seed: 13
+total_timesteps: 4000000
 checkpoint_every: 25
 spec:
   control: modes

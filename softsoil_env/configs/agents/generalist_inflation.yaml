@@ -10,7 +10,7 @@
 # docs/experiments.md ("A generalist over the whole range") has what was tried and the numbers.
 # Plain data only (lists of numbers, names).
 seed: 22
-total_timesteps: 6000000
+total_timesteps: 4000000
 checkpoint_every: 25
 spec:
   control: modes
