@@ -45,8 +45,16 @@ import softsoil_env  # noqa: F401  (registers the ids)
 from softsoil_env.config import UniqueKeyLoader
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v0"
-MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.pkl", "meta.json"
-"""A trained-policy directory's files: the SB3 model, its VecNormalize statistics, what made it."""
+MODEL_FILE, VECNORM_FILE, META_FILE = "model.zip", "vecnormalize.json", "meta.json"
+"""A trained-policy directory's files: the SB3 model, its VecNormalize statistics (JSON; an older
+directory's ``vecnormalize.pkl`` is read too, :mod:`agents.policy_files`), what made it."""
+LEGACY_VECNORM_FILE = "vecnormalize.pkl"
+"""The statistics file of a policy directory written by an older version (a pickle)."""
+
+
+def has_statistics(folder: Path) -> bool:
+    """Whether a policy directory holds its normalisation statistics (JSON, or an older pickle)."""
+    return (folder / VECNORM_FILE).is_file() or (folder / LEGACY_VECNORM_FILE).is_file()
 CLEANRL_ALGO = "cleanrl_ppo"
 """``meta.json``'s ``algo`` for a policy written by :mod:`agents.training.ppo_cleanrl`."""
 DEFAULT_CONTROL_HZ = 20.0
@@ -436,3 +444,68 @@ def unwritable_folder(out: Path) -> str | None:
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         return f"cannot create the folder (no writable folder above it: {str(parent)!r})"
     return None
+
+
+# --------------------------------------------------------------------------- one writer per output folder
+
+
+class FolderBusy(AgentError):
+    """Another process holds the output folder's lock (:func:`folder_lock`)."""
+
+
+def _lock_path(out: Path) -> Path:
+    """Where ``out``'s lock lives: beside it, in its nearest existing ancestor, so that taking the lock
+    creates nothing in a folder that does not exist yet (and leaves nothing once released)."""
+    import hashlib
+
+    target = out.resolve()
+    base = target.parent
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    digest = hashlib.sha1(str(target).encode()).hexdigest()[:16]
+    return base / f".{target.name}.{digest}.lock"
+
+
+@contextlib.contextmanager
+def folder_lock(out: Path, flag: str = "--out") -> Iterator[None]:
+    """Hold the one-writer lock of the output folder ``out`` while the block runs.
+
+    An exclusive ``flock`` on a lock file beside ``out`` (:func:`_lock_path`), taken before anything is
+    written and released on every exit path (an exception, a signal, and by the OS when the process
+    dies, SIGKILL included); the file is removed on release. A second process asking for the same
+    folder is refused at once.
+
+    Raises:
+        FolderBusy: another process holds it (its pid named).
+        AgentError: the lock file cannot be created (the folder's parent is not writable).
+    """
+    import fcntl
+
+    path = _lock_path(out)
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_UMASK)
+        except OSError as err:
+            raise AgentError(f"{flag} {str(out)!r}: cannot take its lock {str(path)!r} ({err})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise FolderBusy(f"{flag} {str(out)!r}: another run is writing to it (pid {holder}); wait for it to end, "
+                             f"or give another {flag}") from None
+        try:  # the file taken must still be the one at the path (a releasing holder removes it)
+            same = os.path.samestat(os.fstat(fd), os.stat(path))
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(path)
+        os.close(fd)

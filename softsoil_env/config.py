@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import functools
 import math
+import re
 from collections.abc import Callable, Iterable, Mapping
 from importlib import resources
 from pathlib import Path
@@ -29,6 +30,7 @@ from .params import (
     TerrainParams,
     TireParams,
     VehicleParams,
+    is_number,
 )
 
 KPA = 1e3
@@ -45,10 +47,9 @@ def _identity(x: Any) -> Any:
 
 def _scale(f: float) -> Callable[[Any], float]:
     def conv(x: Any) -> float:
-        try:
-            return float(x) * f
-        except (TypeError, ValueError):
-            raise ParameterError(f"value {x!r}: expected a number") from None
+        if not is_number(x):  # a string, a boolean, None or a container is not a number, whatever it spells
+            raise ParameterError(f"value {x!r}: expected a number")
+        return float(x) * f
     return conv
 
 
@@ -171,6 +172,14 @@ class UniqueKeyLoader(_SafeLoader):
         what = "; ".join(str(x) for x in (problem, context) if x) or " ".join(str(err).split())
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "unknown line"
         return f"not valid YAML at {where}: {what}"
+
+
+# YAML 1.1 (PyYAML) reads a float written without a dot or without the exponent's sign (1e5, 1.0e3) as a
+# string; YAML 1.2 and every other reader take it as the number it is, and so does every file read here.
+UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
 
 
 def convert(data: Mapping[str, Any], spec: Mapping[str, tuple[str, Callable[[Any], Any]]],
@@ -492,11 +501,8 @@ def randomisation_from_dict(data: Mapping[str, Any], owner: str = "randomisation
         if lost:
             raise ParameterError(f"{owner}: {key} = {dict(spec)!r}: missing key(s) {lost}")
         ends = {}
-        for end in ("low", "high"):  # numbers, or strings such as 1.0e5 (a string in YAML 1.1), as in the presets
-            try:
-                ends[end] = float(spec[end]) if not isinstance(spec[end], bool) else math.nan
-            except (TypeError, ValueError):
-                ends[end] = math.nan
+        for end in ("low", "high"):
+            ends[end] = float(spec[end]) if is_number(spec[end]) else math.nan
             if not math.isfinite(ends[end]):
                 raise ParameterError(f"{owner}: {key}.{end} = {spec[end]!r}: expected a finite number")
         if not ends["low"] < ends["high"]:  # in the file's unit, before conversion rounds
@@ -542,9 +548,9 @@ def parse_key_values(items: Iterable[str], what: str) -> dict[str, Any]:
 
     The one parser of ``KEY=VALUE`` arguments (``--env-kwargs``, a baseline's
     ``name:key=value,...``). Each value is read as YAML with :class:`UniqueKeyLoader`
-    (numbers, booleans, lists, mappings, strings); one that is not YAML stays the string
-    as written, ``1e6`` (a string in YAML 1.1) is read as a number, and an empty value is
-    the empty string. Keys are stripped of surrounding blanks.
+    (numbers, booleans, lists, mappings, strings; ``1e6`` and ``1.0e3`` are numbers); one that is
+    not YAML stays the string as written, and an empty value is the empty string. Keys are
+    stripped of surrounding blanks.
 
     Args:
         items: The arguments, one ``KEY=VALUE`` each.
@@ -569,11 +575,6 @@ def parse_key_values(items: Iterable[str], what: str) -> dict[str, Any]:
             raise ParameterError(f"{what} {item!r}: {UniqueKeyLoader.describe(err)}") from None
         except yaml.YAMLError:
             value = raw
-        if isinstance(value, str):  # YAML 1.1 reads "1e6" as a string
-            try:
-                value = float(value)
-            except ValueError:
-                pass
         out[key] = value
     return out
 

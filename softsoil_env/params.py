@@ -37,13 +37,106 @@ class ParameterError(ValueError):
         self.field = field
 
 
+def is_number(value: Any) -> bool:
+    """Whether ``value`` is a real number: a Python or numpy integer or float (``bool`` and
+    ``numpy.bool_``, strings, ``None``, complex numbers and containers are not)."""
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+
+
+def describe_range(lo: float | None, hi: float | None, unit: str = "", lo_open: bool = False,
+                   hi_open: bool = False) -> str:
+    """A range as the refusals write it: ``2..100 Hz``, ``> 0 and <= 20000 N m``, ``>= 0 s``, ``finite``."""
+    u = f" {unit}" if unit else ""
+    if lo is not None and hi is not None and not lo_open and not hi_open:
+        return f"{lo:g}..{hi:g}{u}"
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if lo_open else '>='} {lo:g}")
+    if hi is not None:
+        parts.append(f"{'<' if hi_open else '<='} {hi:g}")
+    return (" and ".join(parts) or "finite") + u
+
+
+def check_number(name: str, value: Any, lo: float | None = None, hi: float | None = None, *, unit: str = "",
+                 lo_open: bool = False, hi_open: bool = False, integer: bool = False, note: str = "") -> float:
+    """The one check of a numeric argument: ``value`` as a float, or a :class:`ParameterError`.
+
+    A number is a real number (:func:`is_number`: numpy scalars accepted; strings, booleans,
+    ``None`` and containers refused), finite, within ``lo .. hi`` (open ends with
+    ``lo_open``/``hi_open``) and, with ``integer``, whole. The refusal names the argument,
+    the value and the range in the argument's own ``unit`` (the unit of its name:
+    ``pitch_limit_deg`` in deg), then ``note`` (why the range is what it is).
+    """
+    v = float(value) if is_number(value) else math.nan
+    ok = math.isfinite(v) and (not integer or v == int(v))
+    if ok and lo is not None:
+        ok = v > lo if lo_open else v >= lo
+    if ok and hi is not None:
+        ok = v < hi if hi_open else v <= hi
+    if not ok:
+        kind = "a whole number " if integer else "a number " if not is_number(value) else ""
+        why = f" ({note})" if note else ""
+        raise ParameterError(f"{name} = {value!r}: expected {kind}{describe_range(lo, hi, unit, lo_open, hi_open)}"
+                             f"{why}", field=name)
+    return v
+
+
+def check_pair(name: str, value: Any, lo: float, hi: float, *, unit: str = "", strict: bool = False,
+               what: str = "(min, max)", note: str = "") -> tuple[float, float]:
+    """A pair of numbers ``(a, b)`` with ``lo <= a <= b <= hi`` (``a < b`` with ``strict``), or a
+    :class:`ParameterError` naming the argument, the value and the range in ``unit``."""
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        a = b = None
+    fa = float(a) if is_number(a) else math.nan
+    fb = float(b) if is_number(b) else math.nan
+    ok = (isinstance(value, (tuple, list, np.ndarray)) and math.isfinite(fa) and math.isfinite(fb)
+          and lo <= fa and fb <= hi and (fa < fb if strict else fa <= fb))
+    if not ok:
+        order = "<" if strict else "<="
+        first, second = what.strip("()").split(", ")
+        why = f" ({note})" if note else ""
+        raise ParameterError(f"{name} = {value!r}: expected a {what} pair of numbers with {lo:g} <= {first} {order} "
+                             f"{second} <= {hi:g}{' ' + unit if unit else ''}{why}", field=name)
+    return fa, fb
+
+
+def check_number_or_range(name: str, value: Any, lo: float, hi: float, *, unit: str = "",
+                          note: str = "") -> tuple[float, float]:
+    """A number, or a ``(low, high)`` pair drawn from per episode, as a checked ``(low, high)``
+    range within ``lo .. hi`` [``unit``]."""
+    if isinstance(value, (tuple, list, np.ndarray)):
+        return check_pair(name, value, lo, hi, unit=unit, what="(low, high)", note=note)
+    if not is_number(value) or not (math.isfinite(float(value)) and lo <= float(value) <= hi):
+        kind = "" if is_number(value) else "a number "
+        why = f"; {note}" if note else ""
+        raise ParameterError(f"{name} = {value!r}: expected {kind}{lo:g}..{hi:g}{' ' + unit if unit else ''} (or a "
+                             f"(low, high) pair within{why})", field=name)
+    return float(value), float(value)
+
+
+def check_choice(name: str, value: Any, choices: Any) -> str:
+    """``value``, one of the strings ``choices``, or a :class:`ParameterError` listing them."""
+    options = sorted(str(c) for c in choices)
+    if not (isinstance(value, str) and value in options):
+        raise ParameterError(f"{name} = {value!r}: expected one of {options}", field=name)
+    return value
+
+
+def check_flag(name: str, value: Any) -> bool:
+    """``value`` as a bool (``True``/``False`` or a numpy bool), or a :class:`ParameterError`."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} = {value!r}: expected True or False", field=name)
+    return bool(value)
+
+
 def check_range(owner: str, name: str, value: Any, lo: float | None, hi: float | None,
            lo_open: bool = False, hi_open: bool = False, unit: str = "") -> None:
     """Raise :class:`ParameterError` unless ``lo (<|<=) value (<|<=) hi`` and finite."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{owner}.{name} = {value!r}: expected a number", field=name) from None
+    if not is_number(value):
+        raise ParameterError(f"{owner}.{name} = {value!r}: expected a number", field=name)
+    v = float(value)
     bad = not math.isfinite(v)
     if lo is not None:
         bad |= v <= lo if lo_open else v < lo
@@ -63,13 +156,12 @@ def value_range(name: str, value: float | tuple[float, float], positive: bool) -
     Raises:
         ParameterError: not numbers, not finite, low > high, or not positive when required.
     """
-    vals = tuple(value) if isinstance(value, (tuple, list)) else (value, value)
+    vals = tuple(value) if isinstance(value, (tuple, list, np.ndarray)) else (value, value)
     if len(vals) != 2:
         raise ParameterError(f"{name} = {value!r}: expected a number or a (low, high) pair")
-    try:
-        lo, hi = float(vals[0]), float(vals[1])
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} = {value!r}: expected numbers") from None
+    if not all(is_number(v) for v in vals):
+        raise ParameterError(f"{name} = {value!r}: expected numbers")
+    lo, hi = float(vals[0]), float(vals[1])
     if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi and (lo > 0.0 or not positive)):
         raise ParameterError(f"{name} = {value!r}: expected finite{' positive' if positive else ''} "
                              "value(s) with low <= high")

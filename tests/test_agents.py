@@ -284,7 +284,7 @@ def test_evaluate_names_missing_model_files(tmp_path: Path) -> None:
     assert rc == 2 and "meta.json" in err
     (d / "meta.json").write_text(json.dumps({"algo": "ppo", "normalize": True}))
     rc, _, err = _quiet(ev.main, ["--policy", str(d), "--out", str(tmp_path / "o")])
-    assert rc == 2 and "model.zip" in err and "vecnormalize.pkl" in err
+    assert rc == 2 and "model.zip" in err and "vecnormalize.json" in err
 
 
 # --------------------------------------------------------------------------- training
@@ -306,13 +306,13 @@ def test_train_save_load_evaluate(tmp_path: Path) -> None:
     result, _, err = _quiet(tr.train, cfg, tmp_path / "run", progress_bar=True)
     run = tmp_path / "run"
     assert not result.interrupted and result.timesteps >= 256 and result.steps_per_s > 0
-    for f in ("model.zip", "vecnormalize.pkl", "meta.json", "config.yaml", "progress.csv",
-              "eval/evaluations.npz", "eval/best/model.zip", "eval/best/vecnormalize.pkl", "eval/best/meta.json"):
+    for f in ("model.zip", "vecnormalize.json", "meta.json", "config.yaml", "progress.csv", "eval/evaluations.npz",
+              "eval/best/model.zip", "eval/best/vecnormalize.json", "eval/best/meta.json"):
         assert (run / f).is_file(), f
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["model_128_steps", "model_256_steps"]
     for ckpt in (run / "checkpoints").iterdir():  # each a policy directory, with what --resume needs
-        assert sorted(p.name for p in ckpt.iterdir()) == ["meta.json", "model.zip", "resume_state.pkl",
-                                                          "vecnormalize.pkl"]
+        assert sorted(p.name for p in ckpt.iterdir()) == ["meta.json", "model.zip", "resume_state.json",
+                                                          "vecnormalize.json"]
     monitors = list((run / "monitor").glob("*.monitor.csv"))
     assert len(monitors) == 1, monitors  # the native batched env: one monitor for all envs
     episodes = monitors[0].read_text().splitlines()[2:]
@@ -550,7 +550,7 @@ def test_ctrl_c_saves_the_model_and_statistics(tmp_path: Path) -> None:
     assert result.interrupted and 40 <= result.timesteps < cfg.n_timesteps
     meta = json.loads((tmp_path / "meta.json").read_text())
     assert meta["interrupted"] is True and meta["timesteps"] == result.timesteps
-    assert (tmp_path / "model.zip").is_file() and (tmp_path / "vecnormalize.pkl").is_file()
+    assert (tmp_path / "model.zip").is_file() and (tmp_path / "vecnormalize.json").is_file()
     env = make_env(SAND, {"time_limit": 0.5})
     policy = ev.load_trained(tmp_path, env)
     obs, info = env.reset(seed=0)

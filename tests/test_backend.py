@@ -44,7 +44,7 @@ def test_step_cost_does_not_depend_on_course_length_or_progress() -> None:
     times it)."""
     from softsoil_env.envs.env import SoftSoilEnv
 
-    env = SoftSoilEnv(course_length=1000.0, time_limit=1e6, stuck_min_time=1e3)
+    env = SoftSoilEnv(course_length=1000.0, time_limit=600.0, stuck_min_time=1e3)
     env.reset(seed=0)
     batch = env._batch
     sizes0 = {k: v.nbytes for k, v in vars(batch.storage).items() if isinstance(v, np.ndarray)}

@@ -57,7 +57,7 @@ def test_the_randomised_id_refuses_a_course() -> None:
 
 @pytest.mark.parametrize("length", [0.0, -5.0, math.inf, math.nan, True, "200"])
 def test_bad_segment_lengths_are_refused(length: Any) -> None:
-    with pytest.raises(ParameterError, match=r"course\[1\] length = .*: expected a finite length > 0 m"):
+    with pytest.raises(ParameterError, match=r"course\[1\] length = .*: expected (a number )?> 0 and <= 10000 m"):
         gym.make("SoftSoil/LAV8x8-v0", course=[("dry_sand", 10.0), ("lean_clay", length)])
 
 

@@ -1,14 +1,17 @@
-"""Fuzz suite (hypothesis): constructor arguments, reset options, actions and YAML contents.
+"""Fuzz suite (hypothesis): constructor arguments of every id, reset options, actions and YAML contents.
 
 Each case either runs with finite, physically bounded state or is refused with a named
 error (:class:`~softsoil_env.params.ParameterError`, a ``ValueError``, naming the
-argument): never a NaN, never an opaque exception, never a state outside the bounds of
-``softsoil_env.studies.robustness`` (finite, no body faster than 100 m/s, no hull or wheel
-centre more than a tire radius below the original surface).
+argument): never a NaN, never an opaque exception (a bare ``TypeError``, ``KeyError``, ...),
+never the runtime guard, never a state outside the bounds of ``softsoil_env.studies.robustness``
+(finite, no body faster than 100 m/s, no hull or wheel centre more than a tire radius below
+the original surface). Values of every kind are drawn: numbers of every size, numpy scalars,
+strings, booleans, ``None`` and containers.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 from typing import Any
@@ -20,8 +23,10 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import softsoil_env  # noqa: F401
+import softsoil_env
 from softsoil_env import config
+from softsoil_env.envs.single_wheel_env import SingleWheelEnv
+from softsoil_env.envs.spec import make_spec
 from softsoil_env.params import ParameterError
 from softsoil_env.studies.robustness import states_out_of_bounds
 
@@ -119,8 +124,7 @@ TERRAIN_KEYS = ("n", "k_c_kn", "k_phi_kn", "cohesion_kpa", "friction_angle_deg",
 @given(key=st.sampled_from(TERRAIN_KEYS), value=st.one_of(floats, st.text(max_size=5), st.none(),
                                                           st.lists(st.integers(), max_size=2)))
 def test_terrain_yaml_values_load_or_are_refused_naming_file_and_key(tmp_path: Path, key: str, value: Any) -> None:
-    src = (Path(config.__file__).parent / "configs" / "terrains" / "dry_sand.yaml").read_text()
-    doc = yaml.safe_load(src)
+    doc = config.load_yaml("terrains", "dry_sand")
     if key not in doc:
         pytest.skip(f"{key} not a dry_sand key")
     doc[key] = value
@@ -137,3 +141,99 @@ def test_terrain_yaml_values_load_or_are_refused_naming_file_and_key(tmp_path: P
     except ParameterError as err:  # a soil the vehicle cannot be settled on is refused at reset
         assert "left physical bounds" in str(err), str(err)
     env.close()
+
+
+# ---------------------------------------------------------------------------- every id, every argument
+
+#: Values of every kind an argument may be given by mistake or on purpose.
+ANY_VALUE = st.one_of(
+    floats, st.integers(-10**6, 10**6), st.booleans(), st.none(), st.text(max_size=6),
+    st.floats(-1e3, 1e3).map(np.float32), st.integers(0, 100).map(np.int64),
+    st.lists(st.floats(-50.0, 50.0), max_size=3), st.tuples(st.floats(-50.0, 50.0), st.floats(-50.0, 50.0)),
+    st.dictionaries(st.sampled_from(["a", "n", "dist"]), st.floats(-2.0, 2.0), max_size=2),
+    st.sampled_from(["dry_sand", "per_axle", "paper", "full", "vehicle", "default", "mean"]))
+#: Every argument of every id, with what a short run sets alongside it (a short episode).
+ID_ARGS = sorted({(env_id, name) for env_id in softsoil_env.ENV_IDS
+                  for name in inspect.signature(make_spec).parameters}
+                 | {(softsoil_env.SINGLE_WHEEL_ID, name)
+                    for name in inspect.signature(SingleWheelEnv.__init__).parameters if name != "self"})
+
+
+def _short(env_id: str, name: str) -> dict[str, Any]:
+    return {} if name == "time_limit" else {"time_limit": 0.3}
+
+
+@settings(max_examples=120, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@given(pair=st.sampled_from(ID_ARGS), value=ANY_VALUE)
+def test_any_value_of_any_argument_of_any_id_runs_bounded_or_is_refused_naming_it(pair: tuple[str, str],
+                                                                                  value: Any) -> None:
+    env_id, name = pair
+    try:
+        env = gym.make(env_id, **{name: value, **_short(env_id, name)})
+    except ParameterError as err:
+        msg = str(err)
+        assert name in msg or any(k in msg for k in _RELATED.get(name, ())), (env_id, name, value, msg)
+        return
+    try:
+        obs, info = env.reset(seed=0)
+    except ParameterError as err:  # documented: a soil or load the settle cannot carry
+        assert "left physical bounds" in str(err) or "cannot carry" in str(err), str(err)
+        return
+    for _ in range(4):
+        obs, reward, term, trunc, info = env.step(env.action_space.sample())
+        assert np.isfinite(obs).all() and math.isfinite(reward) and not info["out_of_bounds"], (env_id, name, value)
+        if term or trunc:
+            break
+    env.close()
+
+
+#: Arguments whose refusal may name the argument that conflicts with them instead.
+_RELATED = {"layout_seed": ("mixed_terrains",), "run_up": ("slope_length", "crest"), "slope_length": ("run_up",),
+            "course_length": ("run_up", "course"), "grade_deg": ("slope_deg", "randomisation"),
+            "slope_deg": ("grade_deg", "randomisation"), "mixed_terrains": ("randomisation", "terrain"),
+            "inflation_range_kpa": ("inflation_kpa",), "inflation_kpa": ("inflation_range_kpa",),
+            "segment_length": ("course_length",), "terrain": ("soil", "terrain"), "course": ("terrain",),
+            "randomisation": ("mixed_terrains", "layout_seed", "slope_deg", "grade_deg", "course")}
+
+
+@FUZZ
+@given(env_id=st.sampled_from([*sorted(softsoil_env.ENV_IDS), softsoil_env.SINGLE_WHEEL_ID]),
+       options=st.one_of(st.none(), ANY_VALUE, st.dictionaries(
+           st.sampled_from(["gvw_klb", "initial_speed", "soil_scatter", "load_kn", "x"]), ANY_VALUE, max_size=2)))
+def test_any_reset_options_of_any_id_run_bounded_or_are_refused_naming_them(env_id: str, options: Any) -> None:
+    env = gym.make(env_id, time_limit=0.3).unwrapped
+    try:
+        obs, _ = env.reset(seed=1, options=options)
+    except ParameterError as err:
+        assert "option" in str(err) or any(k in str(err) for k in ("gvw_klb", "initial_speed", "soil_scatter")), \
+            str(err)
+        return
+    obs, reward, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+    assert np.isfinite(obs).all() and math.isfinite(reward)
+
+
+ODD_ACTIONS = st.one_of(
+    st.builds(lambda n: np.zeros(n, complex), st.integers(1, 9)),
+    st.builds(lambda n: np.ma.masked_array(np.zeros(n), mask=np.ones(n, bool)), st.integers(1, 9)),
+    st.builds(lambda n: np.array(["0.5"] * n), st.integers(1, 9)),
+    st.builds(lambda n: np.array([0.1] * n, dtype=object), st.integers(1, 9)),
+    st.builds(lambda n: np.zeros(n, bool), st.integers(1, 9)),
+    st.builds(lambda n, k: np.zeros((n, k)), st.integers(1, 3), st.integers(1, 9)),
+    st.lists(st.one_of(floats, st.text(max_size=2), st.none()), max_size=9),
+    st.none(), st.text(max_size=4), st.floats(-2.0, 2.0))
+
+
+@FUZZ
+@given(env_id=st.sampled_from(["SoftSoil/LAV8x8-v0", softsoil_env.SINGLE_WHEEL_ID]), action=ODD_ACTIONS)
+def test_odd_action_arrays_are_refused_naming_the_action_or_step_bounded(env_id: str, action: Any) -> None:
+    env = gym.make(env_id, time_limit=0.3).unwrapped
+    env.reset(seed=0)
+    try:
+        obs, reward, *_ = env.step(action)
+    except ValueError as err:
+        assert "action" in str(err), str(err)
+        return
+    a = np.asarray(action)
+    assert a.dtype.kind in "iuf" and not isinstance(action, np.ma.MaskedArray)  # only real numbers were taken
+    assert np.isfinite(obs).all() and math.isfinite(reward)

@@ -17,7 +17,8 @@ from softsoil_env.params import ParameterError
 @pytest.mark.parametrize("load", [0.0, -1.0, float("nan"), (5.0, 2.0)])
 def test_single_wheel_bad_load_raises(load):
     """A non-positive, non-finite or inverted load range is refused with the value named."""
-    with pytest.raises(ParameterError, match=r"load_kn = .*expected finite positive"):
+    with pytest.raises(ParameterError, match=r"load_kn = .*expected (1\.\.25 kN|a \(low, high\) pair of numbers "
+                                                      r"with 1 <= low <= high <= 25 kN)"):
         gym.make(softsoil_env.SINGLE_WHEEL_ID, load_kn=load)
 
 
@@ -26,7 +27,7 @@ def test_single_wheel_env_refuses_loads_and_soils_it_cannot_simulate() -> None:
     through while settling (snow under 20 kN) is refused at reset, not run below the ground."""
     with pytest.raises(ParameterError, match=r"load_kn = 30\.0: expected 1\.\.25 kN"):
         gym.make(softsoil_env.SINGLE_WHEEL_ID, load_kn=30.0)
-    with pytest.raises(ParameterError, match=r"inflation_kpa = 20\.0: expected None .* or 60\.\.400 kPa"):
+    with pytest.raises(ParameterError, match=r"inflation_kpa = 20\.0: expected 60\.\.400 kPa \(or None"):
         gym.make(softsoil_env.SINGLE_WHEEL_ID, inflation_kpa=20.0)
     env = gym.make(softsoil_env.SINGLE_WHEEL_ID, terrain="snow", load_kn=20.0)
     with pytest.raises(ParameterError, match=r"load 20 kN on 'snow'.*left physical bounds"):
@@ -37,9 +38,9 @@ def test_single_wheel_env_refuses_loads_and_soils_it_cannot_simulate() -> None:
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
-    ({"control_hz": 0}, r"control_hz = 0: expected a finite rate > 0 Hz"),
+    ({"control_hz": 0}, r"control_hz = 0: expected 2\.\.100 Hz"),
     ({"physics_dt": 0.05}, r"physics_dt = 0\.05: expected 0\.001\.\.0\.01 s"),
-    ({"max_torque": 1e9}, r"max_torque = 1000000000\.0: expected 0\.\.20000 N m"),
+    ({"max_torque": 1e9}, r"max_torque = 1000000000\.0: expected > 0 and <= 20000 N m"),
 ])
 def test_single_wheel_env_bad_arguments_are_refused_with_their_names(kwargs: dict, match: str) -> None:
     with pytest.raises(ParameterError, match=match):

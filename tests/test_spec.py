@@ -144,19 +144,23 @@ def test_action_of_wheel_follows_the_action_groups(mode: str, expected: list[int
     ({"physics_dt": 5e-5}, r"physics_dt = 5e-05: expected 0\.001\.\.0\.01"),
     ({"control_hz": 200.0}, r"control_hz = 200\.0: expected 2\.\.100 Hz"),
     ({"initial_speed": 31.0}, r"initial_speed = 31\.0: expected -30\.\.30 m/s"),
-    ({"initial_speed": (-45.0, 5.0)}, r"initial_speed = \(-45\.0, 5\.0\): expected -30\.\.30"),
+    ({"initial_speed": (-45.0, 5.0)}, r"initial_speed = \(-45\.0, 5\.0\): expected a \(low, high\) "
+                                      r"pair of numbers with -30 <= low <= high <= 30 m/s"),
     ({"initial_speed": (0.0, 35.0)}, r"initial_speed = \(0\.0, 35\.0\)"),
-    ({"max_torque": 25000.0}, r"max_torque = 25000\.0: expected 0\.\.20000 N m"),
+    ({"max_torque": 25000.0}, r"max_torque = 25000\.0: expected > 0 and <= 20000 N m"),
     ({"gvw_klb": 1000.0}, r"gvw_klb = 1000\.0: expected .* klb"),
-    ({"gvw_klb": (24.0, 500.0)}, r"gvw_klb = \(24\.0, 500\.0\): expected weights 16\.\.40 klb"),
-    ({"gvw_klb": (0.5, 28.0)}, r"gvw_klb = \(0\.5, 28\.0\): expected weights 16\.\.40 klb"),
-    ({"gvw_klb": 41.0}, r"gvw_klb = 41\.0: expected weights 16\.\.40 klb"),
-    ({"inflation_kpa": 0.0}, r"inflation_kpa = 0\.0: expected None .* or 60\.\.400 kPa"),
+    ({"gvw_klb": (24.0, 500.0)}, r"gvw_klb = \(24\.0, 500\.0\): expected a \(low, high\) "
+                                 r"pair of numbers with 16 <= low <= high <= 40 klb"),
+    ({"gvw_klb": (0.5, 28.0)}, r"gvw_klb = \(0\.5, 28\.0\): expected a \(low, high\) "
+                               r"pair of numbers with 16 <= low <= high <= 40 klb"),
+    ({"gvw_klb": 41.0}, r"gvw_klb = 41\.0: expected 16\.\.40 klb"),
+    ({"inflation_kpa": 0.0}, r"inflation_kpa = 0\.0: expected 60\.\.400 kPa \(or None"),
     ({"control_hz": 3.0}, r"control_hz = 3\.0 with physics_dt = 0\.005 s: expected a control period of a whole"),
     ({"grade_deg": 46.0}, r"grade_deg = 46\.0: expected -15\.\.15 deg"),
-    ({"segment_length": (0, 0)}, r"segment_length = \(0, 0\): expected .*0 < min <= max"),
+    ({"segment_length": (0, 0)}, r"segment_length = \(0, 0\): expected a \(min, max\) "
+                                 r"pair of numbers with 1 <= min <= max"),
     ({"segment_length": (40.0, 15.0)}, r"segment_length = \(40\.0, 15\.0\): expected"),
-    ({"mixed_terrains": "dry_sand"}, r"mixed_terrains = 'dry_sand': expected a sequence of terrain names"),
+    ({"mixed_terrains": "dry_sand"}, r"mixed_terrains = 'dry_sand': expected None or a sequence of terrains"),
 ])
 def test_bad_constructor_arguments_raise_clear_errors(kwargs, needle):
     """Bad arguments raise ParameterError naming the value."""

@@ -31,7 +31,7 @@ from helpers import wait_for
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = REPO / "configs" / "sweeps" / "tiny.yaml"
-RUN_FILES = ("model.zip", "vecnormalize.pkl", "meta.json", "config.yaml", "resume_state.pkl", "progress.csv",
+RUN_FILES = ("model.zip", "vecnormalize.json", "meta.json", "config.yaml", "resume_state.json", "progress.csv",
              "eval/evaluations.npz", "monitor/train.monitor.csv")
 """What python -m agents.training.train --out writes (a PPO run on the native batched env)."""
 START_TIMEOUT_S = 240.0

@@ -101,7 +101,7 @@ def test_the_tow_work_is_the_integral_of_force_times_speed_and_it_slows_the_vehi
 
 
 @pytest.mark.parametrize(("kwargs", "needle"), [
-    ({"slope_deg": 20.0}, "slope_deg = 20.0: expected grades -15..15 deg"),
+    ({"slope_deg": 20.0}, "slope_deg = 20.0: expected -15..15 deg"),
     ({"slope_deg": (9.0, 6.0)}, "slope_deg = (9.0, 6.0)"),
     ({"slope_deg": 5.0, "slope_length": 0.5}, "slope_length = 0.5"),
     ({"slope_deg": 5.0, "run_up": -60.0}, "run_up = -60.0"),

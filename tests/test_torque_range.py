@@ -89,7 +89,8 @@ def test_the_baselines_drive_the_same_episode_through_any_torque_range(baseline:
 @pytest.mark.parametrize("bad", [(1.0, 0.0), (0.5, 0.5), (-2.0, 1.0), (0.0, 1.5), (0.0, float("nan")), "drive",
                                  (0.0,), (True, 1.0), None])
 def test_a_bad_torque_range_is_a_clear_error_naming_it(bad: object) -> None:
-    with pytest.raises(ParameterError, match=r"torque_range = .*expected a \(low, high\) pair"):
+    with pytest.raises(ParameterError, match=r"torque_range = .*expected a \(low, high\) pair of numbers with "
+                                             r"-1 <= low < high <= 1"):
         gym.make("SoftSoil/LAV8x8-v0", torque_range=bad)
     with pytest.raises(ParameterError, match=r"torque_range = "):
         SingleWheelEnv(torque_range=bad)

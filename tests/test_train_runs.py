@@ -89,7 +89,7 @@ def test_a_signal_saves_a_loadable_run_and_resume_completes_it(tmp_path: Path, s
     assert meta["interrupted"] is True and meta["stopped_by"] == signal.Signals(signum).name
     done = meta["timesteps"]
     assert done >= 128 and meta["phase"] == "train"
-    for f in ("model.zip", "vecnormalize.pkl", "resume_state.pkl", "config.yaml"):
+    for f in ("model.zip", "vecnormalize.json", "resume_state.json", "config.yaml"):
         assert (run / f).is_file(), f
     assert not list(run.rglob(".*.tmp"))  # no temporary file left behind
     checkpoint = tr.latest_checkpoint(run)
@@ -185,7 +185,7 @@ def test_resume_of_a_killed_run_continues_from_its_latest_checkpoint(tmp_path: P
     run = tmp_path / "run"
     rc, _, err = _quiet(tr.main, ["--config", str(_config(tmp_path)), "--out", str(run), "--no-progress"])
     assert rc == 0, err
-    files = ("model.zip", "vecnormalize.pkl", "meta.json", "resume_state.pkl")
+    files = ("model.zip", "vecnormalize.json", "meta.json", "resume_state.json")
     for f in files:  # as if the run had stopped at 128 steps, then been resumed and killed after 256
         (run / f).write_bytes((run / "checkpoints" / "model_128_steps" / f).read_bytes())
     rc, _, err = _quiet(tr.main, ["--resume", "--out", str(run), "--timesteps", "384", "--no-progress"])
@@ -213,7 +213,7 @@ def test_a_failed_start_changes_nothing_on_disk(tmp_path: Path) -> None:
     assert rc == 0, err
     corrupt = tmp_path / "corrupt"
     corrupt.mkdir()
-    for f in ("model.zip", "vecnormalize.pkl"):
+    for f in ("model.zip", "vecnormalize.json"):
         (corrupt / f).write_bytes(b"not a model")
     (corrupt / "meta.json").write_text(json.dumps({"algo": "ppo", "normalize": True}))
     bad = [
@@ -282,16 +282,16 @@ def test_bad_init_from_and_devices_are_named(tmp_path: Path) -> None:
                                   str(run), "--no-progress", "--timesteps", "64"])
     assert rc == 0, err
     cases: list[tuple[str, str]] = []
-    for name, broken in (("model", "model.zip"), ("stats", "vecnormalize.pkl")):
+    for name, broken in (("model", "model.zip"), ("stats", "vecnormalize.json")):
         d = tmp_path / name
         d.mkdir()
-        for f in ("model.zip", "vecnormalize.pkl", "meta.json"):
+        for f in ("model.zip", "vecnormalize.json", "meta.json"):
             (d / f).write_bytes((run / f).read_bytes())
         (d / broken).write_bytes(b"\x00garbage")
         cases.append((str(d), f"cannot load {broken}"))
     sac = tmp_path / "sac"
     sac.mkdir()
-    for f in ("model.zip", "vecnormalize.pkl"):
+    for f in ("model.zip", "vecnormalize.json"):
         (sac / f).write_bytes((run / f).read_bytes())
     (sac / "meta.json").write_text(json.dumps({"algo": "sac", "normalize": True}))
     cases.append((str(sac), "a 'sac' policy"))

@@ -141,7 +141,7 @@ def test_bad_batched_actions_raise() -> None:
     bad[1, 3] = np.nan
     with pytest.raises(ValueError, match="finite"):
         venv.step(bad)
-    with pytest.raises(ParameterError, match="seeds"):
+    with pytest.raises(ParameterError, match="one per sub-env"):
         venv.reset(seed=[1, 2, 3])
 
 

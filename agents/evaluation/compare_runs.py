@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import pickle
 import sys
 import zipfile
 from collections.abc import Sequence
@@ -25,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.common import MODEL_FILE, VECNORM_FILE, AgentError
+from agents.common import MODEL_FILE, AgentError, has_statistics
+from agents.policy_files import read_statistics
 
 
 def model_dir(path: str | Path) -> Path:
@@ -52,11 +52,9 @@ def _weights(folder: Path) -> dict[str, np.ndarray]:
 
 
 def _normalisation(folder: Path) -> dict[str, np.ndarray]:
-    path = folder / VECNORM_FILE
-    if not path.is_file():
+    if not has_statistics(folder):
         return {}
-    with path.open("rb") as fh:
-        vn: Any = pickle.load(fh)
+    vn: Any = read_statistics(folder)
     out: dict[str, np.ndarray] = {}
     for name in ("obs_rms", "ret_rms"):
         rms = getattr(vn, name, None)

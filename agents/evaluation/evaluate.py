@@ -11,7 +11,7 @@
 
 A policy is a baseline of :data:`agents.controllers.baselines.BASELINES` (``name`` or
 ``name:key=value,...``) or a trained-model directory written by :mod:`agents.training.train`
-(``model.zip``, ``vecnormalize.pkl``, ``meta.json`` naming the algorithm: a run, its
+(``model.zip``, ``vecnormalize.json``, ``meta.json`` naming the algorithm: a run, its
 ``eval/best/``, ``pretrained/`` or a checkpoint ``checkpoints/model_<steps>_steps/``) or
 by :mod:`agents.training.ppo_cleanrl` (``agent.pt``, ``meta.json``), or a shipped policy by its short
 name (``ppo_dry_sand``, ``ppo_lean_clay``, ``ppo_mixed``, ``ppo_generalist``: ``agents/policies/``, installed with
@@ -74,8 +74,11 @@ wheel's depth below the original surface against time in the first episode of ea
 policy: a wheel digging in shows there).
 
 Bad input (an unknown policy or env id, a model directory without its files, fewer
-than one episode, a bad ``--env-kwargs``, an ``--out`` that cannot be written) prints one
-``evaluate: error: ...`` line to stderr and exits with code 2, having written nothing.
+than one episode, a bad ``--env-kwargs``, an ``--out`` that cannot be written, that holds
+files already (without ``--overwrite``, which moves them aside to ``OUT.old-<time>``) or that
+another run writes to) prints one ``evaluate: error: ...`` line to stderr and exits with code
+2, having written nothing. A policy directory's files are read without running code from
+them (:mod:`agents.policy_files`).
 Stopped by SIGINT or SIGTERM, it finishes the episode under way, writes the files for the
 episodes completed so far (``summary.md`` says it was interrupted) and exits with 128 +
 the signal's number.
@@ -114,7 +117,10 @@ from ..common import (
     atomic_write_text,
     cli_error,
     command_name,
+    folder_lock,
+    has_statistics,
     make_env,
+    move_aside,
     policy_dir,
     shipped_policies,
     stop_exit_code,
@@ -123,6 +129,7 @@ from ..common import (
 from ..controllers.baselines import BASELINES, Action, EnvSpec, Policy, TorqueRemap, float_pair, make_baseline
 from ..controllers.residual import ResidualPolicy, settings_from_meta
 from ..plotting import new_figure, save_figure
+from ..policy_files import SpacesMismatch, load_model, read_vecnormalize
 from ..reports import markdown_table, mean_std, write_csv
 from .metrics import EPISODE_COLUMNS, METRICS, MOBILITY_METRICS, SUMMARY_COLUMNS, Episode, run_episode, summarise
 
@@ -135,10 +142,6 @@ FIGURES = ("distance.png", "trace.png")
 
 
 # --------------------------------------------------------------------------- policies
-
-
-class SpacesMismatch(AgentError):
-    """A trained model whose observation or action space is not the env's (:func:`load_trained`)."""
 
 
 class TrainedPolicy:
@@ -251,7 +254,7 @@ def _n_torque_actions(env: gym.Env[Any, Any]) -> int:
 
 def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = None,
                  torque_range: tuple[float, float] | None = None, n_torque: int | None = None,
-                 base_spec: EnvSpec | None = None) -> Policy:
+                 base_spec: EnvSpec | None = None, trusted: bool = False) -> Policy:
     """Load a trained-model directory for ``env`` (whose observation space the model must match).
 
     ``torque_range``: the env's (default: read from ``env.unwrapped``, else (-1, 1)); where it differs
@@ -262,6 +265,12 @@ def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = 
     ``residual``, :mod:`agents.controllers.residual`) acts on its baseline, built for ``env`` (or for ``base_spec``:
     give it where ``env`` is only spaces) in the torque range the policy trained with.
 
+    The directory's files are read without running code from them (:mod:`agents.policy_files`: the
+    statistics as JSON, the model's pickled values by an allow-list unpickler); one that would need
+    more is refused (:class:`~agents.policy_files.UntrustedPickle`, saying why). ``trusted``: load it with
+    SB3's and pickle's own loaders, which run whatever the files hold: only for a directory whose
+    origin you trust.
+
     Raises:
         AgentError: a missing file (named) or an unknown algorithm.
         SpacesMismatch: a model for other spaces (an :class:`AgentError`).
@@ -270,7 +279,7 @@ def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = 
     meta = read_meta(d)
     n_stack = frame_stack_of(meta)
     model_env = env if n_stack == 1 else SpacesOnly(stacked_space(env.observation_space, n_stack), env.action_space)
-    policy = _load_model(d, meta, model_env, name or str(folder))
+    policy = _load_model(d, meta, model_env, name or str(folder), trusted=trusted)
     if n_stack > 1:
         policy = FrameStackPolicy(policy, n_stack, int(env.observation_space.shape[0]))  # type: ignore[index]
     trained = trained_torque_range(meta)
@@ -286,25 +295,24 @@ def load_trained(folder: str | Path, env: gym.Env[Any, Any], name: str | None = 
                        _n_torque_actions(env) if n_torque is None else n_torque)
 
 
-def _load_model(d: Path, meta: Mapping[str, Any], env: gym.Env[Any, Any], name: str) -> Policy:
+def _load_model(d: Path, meta: Mapping[str, Any], env: gym.Env[Any, Any], name: str, trusted: bool = False
+                ) -> Policy:
+    """The SB3 model and statistics of ``d``, read without running code from them (:mod:`agents.policy_files`;
+    ``trusted``: with SB3's and pickle's own loaders)."""
     from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
-
-    from ..nets import saved_policy_objects
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     if str(meta["algo"]).lower() == CLEANRL_ALGO:
         return _load_cleanrl(d, env, name)
     normalized = bool(meta.get("normalize", True))
-    needed = [MODEL_FILE] + ([VECNORM_FILE] if normalized else [])
-    missing = [f for f in needed if not (d / f).is_file()]
+    missing = [f for f, ok in ((MODEL_FILE, (d / MODEL_FILE).is_file()),
+                               (VECNORM_FILE, not normalized or has_statistics(d))) if not ok]
     if missing:
+        needed = [MODEL_FILE] + ([VECNORM_FILE] if normalized else [])
         raise AgentError(f"policy {str(d)!r}: missing {missing} (a trained-model directory has "
                          f"{[*needed, META_FILE]})")
     cls: Any = {"ppo": PPO, "sac": SAC}[str(meta["algo"]).lower()]
-    try:
-        model = cls.load(d / MODEL_FILE, device="cpu", custom_objects=saved_policy_objects(d / MODEL_FILE))
-    except Exception as err:  # a corrupt zip raises many kinds
-        raise AgentError(f"policy {str(d)!r}: cannot load {MODEL_FILE} as {cls.__name__} ({err})") from None
+    model = load_model(cls, d / MODEL_FILE, env.observation_space, env.action_space, trusted=trusted)
     if model.observation_space.shape != env.observation_space.shape or \
             model.action_space.shape != env.action_space.shape:
         raise SpacesMismatch(f"policy {str(d)!r}: trained for observations {model.observation_space.shape} and actions "
@@ -314,10 +322,7 @@ def _load_model(d: Path, meta: Mapping[str, Any], env: gym.Env[Any, Any], name: 
     if normalized:
         shape_env = env
         dummy = DummyVecEnv([lambda: SpacesOnly(shape_env.observation_space, shape_env.action_space)])
-        try:
-            normalizer = VecNormalize.load(str(d / VECNORM_FILE), dummy)
-        except Exception as err:
-            raise AgentError(f"policy {str(d)!r}: cannot load {VECNORM_FILE} ({err})") from None
+        normalizer = read_vecnormalize(d, dummy, trusted=trusted)
         normalizer.training = False
         normalizer.norm_reward = False
     return TrainedPolicy(d, name, model, normalizer)
@@ -361,7 +366,7 @@ def resolve_policy(spec: str, env: gym.Env[Any, Any]) -> Policy:
                          f"{MODEL_FILE} and {VECNORM_FILE}")
     raise AgentError(f"unknown policy {spec!r}: expected one of {sorted(BASELINES)} (optionally "
                      f"name:key=value,...), a shipped policy {shipped_policies()} or a trained-model directory "
-                     "with model.zip and vecnormalize.pkl")
+                     "with model.zip and vecnormalize.json")
 
 
 # --------------------------------------------------------------------------- episodes
@@ -505,7 +510,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", nargs="+", required=True, metavar="POLICY",
                    help=f"baselines ({', '.join(BASELINES)}; name:key=value,... for parameters), shipped policies "
                         f"({', '.join(shipped_policies())}) and/or trained-model directories (model.zip, "
-                        "vecnormalize.pkl, meta.json)")
+                        "vecnormalize.json, meta.json)")
     p.add_argument("--env", default=DEFAULT_ENV_ID, metavar="ID", help=f"env id (default {DEFAULT_ENV_ID})")
     p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="N",
                    help=f"episodes per policy (default {DEFAULT_EPISODES})")
@@ -513,7 +518,10 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"episode k is seeded S + k (default {DEFAULT_SEED}; training uses seeds below 9000)")
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
                    help="env keyword arguments, values read as YAML (e.g. course_length=800 gvw_klb=[24,32])")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    p.add_argument("--out", type=Path, required=True,
+                   help="output folder (created; one that holds anything is refused without --overwrite)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="OUT holds files: move them aside to OUT.old-<time> (when the run writes) and write anew")
     p.add_argument("--no-plots", action="store_true", help="CSV and Markdown only")
     return p
 
@@ -550,32 +558,56 @@ def main(argv: list[str] | None = None) -> int:
     problem = unwritable_folder(args.out)  # checked, not created: a failed start changes nothing on disk
     if problem:
         return cli_error(PROG, f"--out {str(args.out)!r}: {problem}")
-    with GracefulStop() as stop:
-        try:
-            probe = make_env(args.env, env_kwargs)
-            threshold = float(probe.unwrapped.reward_params.slip_threshold)  # type: ignore[attr-defined]
-            probe.close()
-            with stop.polled():
-                episodes = evaluate(args.policy, args.env, args.episodes, args.seed, env_kwargs, stop=stop)
-        except AgentError as err:
-            return cli_error(PROG, str(err))
-        note = interrupted_note(stop, len(episodes), args.episodes * len(args.policy))
-        if not episodes:
-            print(f"{PROG}: interrupted by {stop.name} before an episode completed: nothing written",
-                  file=sys.stderr)
-            return stop_exit_code(stop.signum)
-        with stop.deferred():
-            try:
-                paths, table = write_outputs(episodes, args.out, args.env, args.episodes, args.seed, env_kwargs,
-                                             threshold, plots=not args.no_plots, note=note)
-            except OSError as err:
-                return cli_error(PROG, f"--out {str(args.out)!r}: cannot write ({err})")
+    try:
+        with folder_lock(args.out):
+            held = args.out.is_dir() and any(args.out.iterdir())
+            if held and not args.overwrite:
+                raise AgentError(f"--out {str(args.out)!r}: already holds files: give an empty or new --out, or "
+                                 f"--overwrite to move them aside to {args.out.name}.old-<time>")
+            result = _run_and_write(args, env_kwargs, held)
+    except AgentError as err:
+        return cli_error(PROG, str(err))
+    if isinstance(result, int):
+        return result
+    paths, table, stop = result
     print(table)
     print("wrote:")
     for p in paths:
         print(f"  {p}")
     print(f"done in {time.perf_counter() - t0:.1f} s")
     return stop_exit_code(stop.signum) if stop.requested else 0
+
+
+def _run_and_write(args: argparse.Namespace, env_kwargs: Mapping[str, Any], held: bool
+                   ) -> int | tuple[list[Path], str, GracefulStop]:
+    """:func:`main`'s episodes and outputs (the folder's lock held): the written paths, the table and the stop
+    flag, or an exit code (interrupted before an episode completed).
+
+    Raises:
+        AgentError: bad input, or an output folder that cannot be written.
+    """
+    with GracefulStop() as stop:
+        probe = make_env(args.env, env_kwargs)
+        threshold = float(probe.unwrapped.reward_params.slip_threshold)  # type: ignore[attr-defined]
+        probe.close()
+        with stop.polled():
+            episodes = evaluate(args.policy, args.env, args.episodes, args.seed, env_kwargs, stop=stop)
+        note = interrupted_note(stop, len(episodes), args.episodes * len(args.policy))
+        if not episodes:
+            print(f"{PROG}: interrupted by {stop.name} before an episode completed: nothing written",
+                  file=sys.stderr)
+            return stop_exit_code(stop.signum)
+        with stop.deferred():
+            if held:
+                aside = move_aside(args.out)
+                print(f"{PROG}: note: --overwrite: the previous contents of {args.out} moved to {aside}",
+                      file=sys.stderr)
+            try:
+                paths, table = write_outputs(episodes, args.out, args.env, args.episodes, args.seed, env_kwargs,
+                                             threshold, plots=not args.no_plots, note=note)
+            except OSError as err:
+                raise AgentError(f"--out {str(args.out)!r}: cannot write ({err})") from None
+    return paths, table, stop
 
 
 

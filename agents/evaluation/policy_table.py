@@ -223,7 +223,7 @@ def trained_dir(spec: str) -> Path:
     folder = policy_dir(spec)
     if folder is None:
         raise AgentError(f"--policy {spec!r}: expected a shipped policy {shipped_policies()} or a trained-model "
-                         "directory (model.zip, vecnormalize.pkl, meta.json)")
+                         "directory (model.zip, vecnormalize.json, meta.json)")
     return folder
 
 

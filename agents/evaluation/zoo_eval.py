@@ -47,6 +47,7 @@ import numpy as np
 import yaml
 
 from ..common import (
+    LEGACY_VECNORM_FILE,
     META_FILE,
     MODEL_FILE,
     VECNORM_FILE,
@@ -72,6 +73,7 @@ from ..controllers.baselines import (
     float_pair,
     in_torque_fractions,
 )
+from ..policy_files import DataUnpickler, write_vecnormalize
 from ..reports import write_csv
 from .evaluate import (
     DEFAULT_SEED,
@@ -154,8 +156,9 @@ def read_run(run: str | Path) -> tuple[str, str, dict[str, Any]]:
 
 
 def export_run(run: str | Path, out: str | Path, model: str = "final") -> Path:
-    """Write the rl-zoo3 run as a policy directory ``out`` (model.zip, vecnormalize.pkl if the run
-    normalised, meta.json) that :func:`agents.evaluation.evaluate.load_trained` loads; returns ``out``.
+    """Write the rl-zoo3 run as a policy directory ``out`` (model.zip, vecnormalize.json if the run
+    normalised: rl-zoo3's ``vecnormalize.pkl`` read without running code, :class:`agents.policy_files.DataUnpickler`,
+    meta.json) that :func:`agents.evaluation.evaluate.load_trained` loads; returns ``out``.
 
     Raises:
         AgentError: not an rl-zoo3 run (:func:`read_run`), an algorithm other than PPO or SAC,
@@ -172,13 +175,14 @@ def export_run(run: str | Path, out: str | Path, model: str = "final") -> Path:
     if not source.is_file():
         raise AgentError(f"run {str(d)!r}: no {source.name} (the {model} model; rl-zoo3 writes the final one when "
                          "training ends or is interrupted)")
-    stats = d / name / VECNORM_FILE
+    stats = d / name / LEGACY_VECNORM_FILE  # rl-zoo3 pickles its VecNormalize
+    vn = DataUnpickler.loads(stats.read_bytes(), str(stats), d) if stats.is_file() else None
     target = Path(out)
     target.parent.mkdir(parents=True, exist_ok=True)
     with atomic_dir(target) as tmp:
         shutil.copyfile(source, tmp / MODEL_FILE)
-        if stats.is_file():
-            shutil.copyfile(stats, tmp / VECNORM_FILE)
+        if vn is not None:
+            write_vecnormalize(vn, tmp / VECNORM_FILE)
         atomic_write_json(tmp / META_FILE, {
             "algo": algo.lower(), "normalize": stats.is_file(), "env_id": env_id, "env_kwargs": env_kwargs,
             "source": "rl_zoo3", "run": str(d), "model": source.name})

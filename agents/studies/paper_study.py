@@ -28,16 +28,18 @@ the runs goes to stderr. When ``--duration`` ends before the steady window does,
 averages are taken over the window's length before the end of the run (a note says
 so on stderr).
 
-Bad input (unknown terrain or scenario, an unreadable profile, a non-positive or
-non-finite weight, duration or course length, a duration that does not go beyond
-the settling phase, a physics step that does not divide the control step) prints one
-``paper_study: error: ...`` line to stderr and exits with code 2.
+Bad input (unknown terrain or scenario, an unreadable profile or one that asks more than the
+env's 20 kN m of a wheel, a weight outside the env's 16..40 klb, a duration that does not go
+beyond the settling phase or goes beyond the env's longest episode (600 s), a course longer
+than its 10 km, a physics step outside 1..10 ms or one that does not divide the control step)
+prints one ``paper_study: error: ...`` line to stderr and exits with code 2. SIGINT or SIGTERM
+abandons the run under way within one control step and writes the runs completed before it
+(exit code 128 + the signal's number).
 """
 
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from collections.abc import Sequence
@@ -49,10 +51,19 @@ import numpy as np
 from tqdm import tqdm
 
 from softsoil_env import config
-from softsoil_env.params import ModelParams, PaperScenario, ParameterError, SimulationParams, TerrainParams
+from softsoil_env.envs import spec
+from softsoil_env.params import (
+    ModelParams,
+    PaperScenario,
+    ParameterError,
+    SimulationParams,
+    TerrainParams,
+    check_number,
+    is_number,
+)
 from softsoil_env.physics.terrain import Course
-from softsoil_env.studies.profiles import TorqueProfile, profile_from_spec
-from softsoil_env.studies.study import Trace, run_profile
+from softsoil_env.studies.profiles import TorqueProfile, peak_torque, profile_from_spec
+from softsoil_env.studies.study import RunStopped, Trace, run_profile
 
 from ..common import (
     CliParser,
@@ -74,8 +85,10 @@ DEFAULT_SCENARIO = "paper_stepped"
 DEFAULT_VEHICLE = "lav25"
 DEFAULT_COURSE_LENGTH = 800.0
 """Course length [m]: the fastest run of the paper's study covers about 330 m in 40 s."""
-MAX_COURSE_LENGTH = 100_000.0
-"""Upper bound on ``--course-length`` [m] (the soil memory is one array per track)."""
+MAX_COURSE_LENGTH = spec.MAX_COURSE_LENGTH
+"""Upper bound on ``--course-length`` [m]: the env's (the soil memory is one array per track)."""
+MAX_DURATION = spec.MAX_TIME_LIMIT
+"""Upper bound on ``--duration`` [s]: the env's longest episode (each run's time series is kept in full)."""
 REFERENCE_GVW_KLB = 28.0
 """Weight of the paper's time-series figures (Figs. 12-14) [klb]."""
 LEFT_WHEELS = (0, 2, 4, 6)
@@ -152,6 +165,14 @@ def steady_window(scenario: PaperScenario, duration: float) -> tuple[float, floa
     return t0, t1
 
 
+def _checked(flag: str, value: Any, lo: float, hi: float, unit: str, note: str, lo_open: bool = False) -> None:
+    """:func:`~softsoil_env.params.check_number` of a command-line value, refused as a :class:`StudyError`."""
+    try:
+        check_number(flag, value, lo, hi, unit=unit, note=note, lo_open=lo_open)
+    except ParameterError as err:
+        raise StudyError(str(err)) from None
+
+
 def _unique(values: Sequence[T]) -> list[T]:
     """The values in order, repeats dropped."""
     out: list[T] = []
@@ -183,28 +204,27 @@ def plan_study(scenario: str = DEFAULT_SCENARIO, terrains: Sequence[str] | None 
         except ParameterError as err:
             raise StudyError(f"--terrain {name!r}: {err}") from None
 
-    weights = [float(g) for g in (gvw_klb if gvw_klb else sc.gvw_klb)]
+    ref = config.load_vehicle(vehicle).gross_weight_klb
+    weights = [float(g) if is_number(g) else g for g in (gvw_klb if gvw_klb else sc.gvw_klb)]
+    g_lo, g_hi = spec.GVW_SHARE_RANGE[0] * ref, spec.GVW_SHARE_RANGE[1] * ref
     for g in weights:
-        if not (math.isfinite(g) and g > 0.0):
-            raise StudyError(f"--gvw-klb {g!r}: expected a finite weight > 0 klb")
+        _checked("--gvw-klb", g, g_lo - 1e-9, g_hi + 1e-9, "klb", f"the env's range for {vehicle!r}")
     weights = _unique(weights)
-
-    if physics_dt is not None and not (math.isfinite(physics_dt) and physics_dt > 0.0):
-        raise StudyError(f"--physics-dt {physics_dt!r}: expected a finite step > 0 s")
+    if physics_dt is not None:
+        _checked("--physics-dt", physics_dt, *spec.PHYSICS_DT_RANGE, "s", spec.NUMBER_NOTES["physics_dt"])
     try:
         params = SimulationParams() if physics_dt is None else SimulationParams(physics_dt=physics_dt)
         params = replace(params, settle_time=sc.settle_time, model=model or ModelParams())
     except ParameterError as err:
         raise StudyError(f"--physics-dt {physics_dt!r}: {err}") from None
 
-    dur = sc.duration if duration is None else float(duration)
+    dur = sc.duration if duration is None else duration
     least = sc.settle_time + params.control_dt
-    if not (math.isfinite(dur) and dur >= least - 1e-9):
-        raise StudyError(f"--duration {dur!r}: expected a finite duration >= {least:g} s (beyond the "
-                         f"{sc.settle_time:g} s settling phase by at least one {params.control_dt:g} s control step)")
-
-    if not (math.isfinite(course_length) and 0.0 < course_length <= MAX_COURSE_LENGTH):
-        raise StudyError(f"--course-length {course_length!r}: expected a finite length in (0, {MAX_COURSE_LENGTH:g}] m")
+    _checked("--duration", dur, least - 1e-9, MAX_DURATION, "s",
+             f"beyond the {sc.settle_time:g} s settling phase by at least one {params.control_dt:g} s control step; "
+             "at most the env's longest episode")
+    dur = float(dur)
+    _checked("--course-length", course_length, 0.0, MAX_COURSE_LENGTH, "m", "the env's longest course", lo_open=True)
 
     for terrain in loaded:  # every weight and profile once, so that a bad one fails before any run
         for g in weights:
@@ -213,9 +233,13 @@ def plan_study(scenario: str = DEFAULT_SCENARIO, terrains: Sequence[str] | None 
             except ParameterError as err:
                 raise StudyError(f"--gvw-klb {g!r}: {err}") from None
             try:
-                profile_from_spec(profile, veh.gross_mass, terrain.name, sc)
+                peak = peak_torque(profile_from_spec(profile, veh.gross_mass, terrain.name, sc))
             except (ParameterError, ValueError) as err:
                 raise StudyError(f"--profile {profile!r}: {err}") from None
+            if not peak <= spec.MAX_TORQUE:
+                raise StudyError(f"--profile {profile!r}: asks {peak:.6g} N m of a wheel ({terrain.name} at {g:g} klb):"
+                                 f" expected torques within -{spec.MAX_TORQUE:g}..{spec.MAX_TORQUE:g} N m, the env's "
+                                 "max_torque range")
     return StudyPlan(scenario=sc, terrains=tuple(loaded), gvw_klb=tuple(weights), profile_spec=profile,
                      duration=dur, window=steady_window(sc, dur), params=params, course_length=course_length,
                      vehicle=vehicle)
@@ -223,7 +247,7 @@ def plan_study(scenario: str = DEFAULT_SCENARIO, terrains: Sequence[str] | None 
 
 def run_study(plan: StudyPlan, progress: bool = True, stop: GracefulStop | None = None) -> list[Run]:
     """Every terrain at every weight, in that order (with ``stop``: only the runs completed before a
-    stop signal; the run under way finishes, or with a second signal is abandoned).
+    stop signal; the run under way is abandoned within one control step).
 
     Raises:
         StudyError: a run the model cannot carry out (e.g. a load the soil cannot bear).
@@ -250,7 +274,10 @@ def _run_all(plan: StudyPlan, bar: Any, runs: list[Run], stop: GracefulStop | No
             veh = config.load_vehicle(plan.vehicle, gvw_klb=g)
             profile = profile_from_spec(plan.profile_spec, veh.gross_mass, terrain.name, sc)
             course = Course.uniform(terrain, plan.course_length)
-            trace = run_profile(veh, course, profile, plan.duration, settle_time=sc.settle_time, params=plan.params)
+            trace = run_profile(veh, course, profile, plan.duration, settle_time=sc.settle_time, params=plan.params,
+                                stop=(lambda: stop.requested) if stop is not None else None)
+        except RunStopped:  # a stop signal: the run under way is abandoned within a step, the others kept
+            break
         except (ParameterError, ValueError) as err:
             raise StudyError(f"{terrain.name} at {g:g} klb: {err}") from None
         if trace.position[-1] > course.end:

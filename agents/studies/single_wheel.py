@@ -40,8 +40,9 @@ Outputs (per terrain):
   centre at the original surface) or ``--spin-time`` s. Quasi-static: at each instant
   the wheel is at its vertical equilibrium on the soil dug so far.
 
-Bad input (unknown terrain or tire, a non-positive or non-finite load or inflation, a
-load the soil cannot carry, passes < 1, a bad slip step or spin) prints one
+Bad input (unknown terrain or tire, a load or an inflation outside the single-wheel env's
+ranges, 1..20 kN and 60..400 kPa, a load the soil cannot carry, passes < 1, a bad slip step or
+spin) prints one
 ``single_wheel: error: ...`` line to stderr and exits with code 2. With ``--terrain
 all`` a terrain that fails is reported and skipped; the exit code is then 2 although
 the others were written.
@@ -60,7 +61,9 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
-from softsoil_env.params import ModelParams, ParameterError, TerrainParams, TireParams, replace_checked
+from softsoil_env.envs.single_wheel_env import LOAD_KN_RANGE, LOAD_NOTE
+from softsoil_env.envs.spec import INFLATION_KPA_RANGE
+from softsoil_env.params import ModelParams, ParameterError, TerrainParams, TireParams, check_number, replace_checked
 from softsoil_env.physics import soil_tire
 
 from ..common import cli_error, command_name
@@ -630,10 +633,12 @@ def main(argv: list[str] | None = None) -> int:
         return int(ex.code) if isinstance(ex.code, int) else (0 if ex.code is None else 2)
 
     load_kn: float = args.load_kn
-    if not (math.isfinite(load_kn) and load_kn > 0.0):
-        return cli_error(PROG, f"--load-kn = {load_kn!r}: expected a finite load > 0 kN")
-    if args.inflation_kpa is not None and not (math.isfinite(args.inflation_kpa) and args.inflation_kpa > 0.0):
-        return cli_error(PROG, f"--inflation-kpa = {args.inflation_kpa!r}: expected a finite pressure > 0 kPa")
+    try:  # the single-wheel env's ranges: the loads and pressures where the rig's physics was shown to hold
+        check_number("--load-kn", load_kn, *LOAD_KN_RANGE, unit="kN", note=f"the single-wheel env's range; {LOAD_NOTE}")
+        if args.inflation_kpa is not None:
+            check_number("--inflation-kpa", args.inflation_kpa, *INFLATION_KPA_RANGE, unit="kPa")
+    except ParameterError as err:
+        return cli_error(PROG, str(err))
     if args.passes < 1:
         return cli_error(PROG, f"--passes = {args.passes!r}: expected an integer >= 1")
     if not (math.isfinite(args.pass_slip) and -1.0 <= args.pass_slip <= 1.0):

@@ -41,7 +41,7 @@ Outputs in ``DIR`` (all written atomically):
 * ``sweep.yaml`` (the sweep config as given) and ``trials.json`` (every trial's name,
   parameters and whole training config: the plan a re-run is compared with);
 * ``trials/<name>/``: each trial's :mod:`agents.training.train` run directory, the same files as
-  ``python -m agents.training.train --out`` writes (``model.zip``, ``vecnormalize.pkl``,
+  ``python -m agents.training.train --out`` writes (``model.zip``, ``vecnormalize.json``,
   ``meta.json``, ``config.yaml``, ``checkpoints/``, ``eval/``, ``monitor/``,
   ``progress.csv``); ``python -m agents.training.train --config trials/<name>/config.yaml``
   repeats it alone;

@@ -22,14 +22,14 @@ Outputs in ``DIR`` (each result file written atomically: to a temporary file in 
 same directory, then ``os.replace``d, so a reader or a killed run sees the old file or
 the new one, never half of one):
 
-* ``model.zip``, ``vecnormalize.pkl``: the final policy and its observation/reward
+* ``model.zip``, ``vecnormalize.json``: the final policy and its observation/reward
   normalisation statistics (also written when a signal stops the run);
   ``meta.json``: algo, env id, env kwargs, seed, ``n_timesteps`` (the total asked
   for), ``timesteps`` (steps done), ``interrupted``, ``stopped_by`` (``SIGINT``,
   ``SIGTERM``, ``KeyboardInterrupt``, ``sweep stop (SIGINT)`` for a trial that
   :mod:`agents.training.sweep` stopped, or ``null``), ``phase`` (``pretrain`` when stopped
   while cloning, else ``train``), ``resumes`` (one entry per ``--resume``), wall time
-  over all sessions, throughput of the last one, versions; ``resume_state.pkl``: what
+  over all sessions, throughput of the last one, versions; ``resume_state.json``: what
   ``--resume`` needs besides the model (random generators, counters); ``config.yaml``:
   the YAML as given. ``python -m agents.evaluation.evaluate --policy DIR`` loads it.
 * ``eval/evaluations.npz`` (SB3's EvalCallback log) and ``eval/best/`` (model,
@@ -77,7 +77,7 @@ Starting, stopping, resuming:
   (so the schedules and the evaluation and checkpoint cadence carry on), the
   normalisation statistics, the random generators of torch, NumPy, Python and the
   action space, each training env's episode generator (native and dummy envs; also
-  subproc), and SAC's replay buffer (``replay_buffer.pkl``, written only by a stop
+  subproc), and SAC's replay buffer (``replay_buffer.npz``, written only by a stop
   and removed when the run finishes; checkpoints do not hold it, so a resume from a
   checkpoint starts SAC with an empty buffer). Not restored, so a resumed run is not
   the uninterrupted run bit for bit: the episodes in progress at the stop (their
@@ -102,7 +102,6 @@ import importlib.util
 import json
 import math
 import os
-import pickle
 import platform
 import sys
 import time
@@ -129,12 +128,26 @@ from ..common import (
     check_run_dir,
     cli_error,
     command_name,
+    folder_lock,
     gym_make_kwargs,
+    has_statistics,
     make_env,
     move_aside,
     stop_exit_code,
 )
 from ..controllers.residual import ResidualEnv, ResidualSettings
+from ..policy_files import (
+    REPLAY_NPZ,
+    RESUME_JSON,
+    load_model,
+    model_objects,
+    read_replay_buffer,
+    read_resume_state,
+    read_vecnormalize,
+    write_replay_buffer,
+    write_resume_state,
+    write_vecnormalize,
+)
 from .pretrain import DAGGER_SEED_STRIDE, PRETRAIN_SEED_OFFSET, behaviour_clone
 from .train_config import (
     SOFTSOIL_KEY,
@@ -154,10 +167,11 @@ EVALUATION_SEED = 10_000
 MONITOR_INFO_KEYWORDS = ("position_m", "immobilised", "reached_goal")
 """``info`` keys written to the monitor files at the end of each episode."""
 CONFIG_FILE = "config.yaml"
-RESUME_FILE = "resume_state.pkl"
-"""In a run directory and its checkpoints: the random generators' states and SB3's counters, for ``--resume``."""
-REPLAY_FILE = "replay_buffer.pkl"
-"""SAC's replay buffer, in the run directory of a stopped SAC run (for ``--resume``)."""
+RESUME_FILE = RESUME_JSON
+"""In a run directory and its checkpoints: the random generators' states and SB3's counters, for ``--resume``
+(JSON, :mod:`agents.policy_files`)."""
+REPLAY_FILE = REPLAY_NPZ
+"""SAC's replay buffer, in the run directory of a stopped SAC run (for ``--resume``; NumPy arrays)."""
 INTERRUPTED_EXIT_CODE = 130
 
 
@@ -174,6 +188,8 @@ class TrainResult:
     """Env steps per second of wall time, updates included (this call's steps over its time)."""
     signal: int | None = None
     """The stop signal (``signal.SIGTERM``, ...) when a signal stopped it."""
+    error: str | None = None
+    """What failed in an env part-way through the run, which stopped it (what was trained is saved)."""
 
 
 
@@ -488,10 +504,10 @@ def _resume_state(model: Any) -> dict[str, Any]:
 
 def save_policy_dir(model: Any, folder: Path, meta: Mapping[str, Any], *, resume_state: bool = False,
                     replay_buffer: bool = False) -> list[Path]:
-    """``model.zip``, ``vecnormalize.pkl`` (when the model's env normalises) and ``meta.json`` in ``folder``.
+    """``model.zip``, ``vecnormalize.json`` (when the model's env normalises) and ``meta.json`` in ``folder``.
 
     Each file is written atomically (:func:`agents.common.atomic_open`), ``meta.json``
-    last. ``resume_state``: also ``resume_state.pkl`` (:data:`RESUME_FILE`: the random
+    last. ``resume_state``: also ``resume_state.json`` (:data:`RESUME_FILE`: the random
     generators' states, for ``--resume``); ``replay_buffer``: also SAC's replay buffer
     (:data:`REPLAY_FILE`).
     """
@@ -501,16 +517,13 @@ def save_policy_dir(model: Any, folder: Path, meta: Mapping[str, Any], *, resume
         model.save(fh)
     vn = model.get_vec_normalize_env()
     if vn is not None:
-        with atomic_open(folder / VECNORM_FILE, "wb") as fh:
-            pickle.dump(vn, fh)  # what VecNormalize.save writes
+        write_vecnormalize(vn, folder / VECNORM_FILE)
         written.append(folder / VECNORM_FILE)
     if resume_state:
-        with atomic_open(folder / RESUME_FILE, "wb") as fh:
-            pickle.dump(_resume_state(model), fh)
+        write_resume_state(_resume_state(model), folder / RESUME_FILE)
         written.append(folder / RESUME_FILE)
     if replay_buffer and getattr(model, "replay_buffer", None) is not None:
-        with atomic_open(folder / REPLAY_FILE, "wb") as fh:
-            model.save_replay_buffer(fh)
+        write_replay_buffer(model.replay_buffer, folder / REPLAY_FILE)
         written.append(folder / REPLAY_FILE)
     atomic_write_json(folder / META_FILE, {**meta, "normalize": vn is not None})
     written.append(folder / META_FILE)
@@ -651,8 +664,9 @@ def resume_plan(out: Path, cfg: TrainConfig) -> ResumePlan:
         raise AgentError(f"--resume: the run in {str(out)!r} has done {done} of its {cfg.n_timesteps} steps "
                          f"({'interrupted' if meta.get('interrupted') else 'complete'}); give --timesteps N with N > "
                          f"{done} to train it further")
-    needed = [MODEL_FILE] + ([VECNORM_FILE] if meta.get("normalize", cfg.normalize) else [])
-    missing = [f for f in needed if not (source / f).is_file()]
+    missing = [f for f, ok in ((MODEL_FILE, (source / MODEL_FILE).is_file()),
+                               (VECNORM_FILE, not meta.get("normalize", cfg.normalize) or has_statistics(source)))
+               if not ok]
     if missing:
         raise AgentError(f"--resume: {str(source)!r} lacks {missing}")
     return ResumePlan(source=source, meta=meta, timesteps=done, restart=False)
@@ -672,12 +686,10 @@ def _normalized_env(cfg: TrainConfig, venv: Any, stats_from: Path | None, what: 
     kw = {"norm_obs": True, "norm_reward": True, **cfg.normalize_kwargs}
     if stats_from is None:
         return VecNormalize(venv, **kw)
-    path = stats_from / VECNORM_FILE
     try:
-        vn = VecNormalize.load(str(path), venv)
-    except Exception as err:  # a corrupt pickle raises many kinds
-        raise AgentError(f"{what} {str(stats_from)!r}: cannot load {VECNORM_FILE} ({type(err).__name__}: "
-                         f"{err})") from None
+        vn = read_vecnormalize(stats_from, venv)
+    except AgentError as err:
+        raise AgentError(f"{what} {str(stats_from)!r}: {err}") from None
     vn.training = True
     for k, v in kw.items():
         setattr(vn, k, v)
@@ -688,15 +700,16 @@ def _warm_start(cfg: TrainConfig, model: Any, meta: dict[str, Any]) -> None:
     """``init_from``: the network weights of that policy directory (and ``init_log_std``)."""
     import torch
 
-    from ..nets import adapt_state_dict, saved_policy_objects
+    from ..nets import adapt_state_dict
 
     assert cfg.init_from is not None
     where = f"init_from {str(cfg.init_from)!r}"
     path = cfg.init_from / MODEL_FILE
     try:
-        start = algo_class(cfg.algo).load(str(path), device=cfg.device, custom_objects=saved_policy_objects(path))
-    except Exception as err:  # a corrupt zip raises many kinds
-        raise AgentError(f"{where}: cannot load {MODEL_FILE} as {cfg.algo} ({type(err).__name__}: {err})") from None
+        start = load_model(algo_class(cfg.algo), path, model.observation_space, model.action_space,
+                           device=cfg.device)
+    except AgentError as err:
+        raise AgentError(f"{where}: {err}") from None
     try:
         model.policy.load_state_dict(adapt_state_dict(start.policy.state_dict(), model.policy))
     except RuntimeError as err:
@@ -718,12 +731,13 @@ def _continue_from(model: Any, plan: ResumePlan, log: Any) -> None:
     import torch
     from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
 
-    from ..nets import saved_policy_objects
-
     path = plan.source / MODEL_FILE
     try:
-        data, params, variables = load_from_zip_file(path, device=model.device,
-                                                     custom_objects=saved_policy_objects(path))
+        objects = model_objects(path, model.observation_space, model.action_space)
+    except AgentError as err:
+        raise AgentError(f"--resume: {err}") from None
+    try:
+        data, params, variables = load_from_zip_file(path, device=model.device, custom_objects=objects)
         model.set_parameters(params, exact_match=True, device=model.device)
     except Exception as err:
         raise AgentError(f"--resume: cannot load {str(path)!r} ({type(err).__name__}: {err})") from None
@@ -734,15 +748,11 @@ def _continue_from(model: Any, plan: ResumePlan, log: Any) -> None:
     for key in ("_n_updates", "_episode_num"):
         if data and key in data:
             setattr(model, key, data[key])
-    state_path = plan.source / RESUME_FILE
-    if not state_path.is_file():
-        print(f"{PROG}: note: {state_path} missing: random generators start from the seed again", file=log)
+    st = read_resume_state(plan.source)
+    if st is None:
+        print(f"{PROG}: note: {plan.source / RESUME_FILE} missing: random generators start from the seed again",
+              file=log)
     else:
-        try:
-            with open(state_path, "rb") as fh:
-                st = pickle.load(fh)
-        except Exception as err:
-            raise AgentError(f"--resume: cannot load {str(state_path)!r} ({type(err).__name__}: {err})") from None
         torch.set_rng_state(st["torch"])
         np.random.set_state(st["numpy"])  # noqa: NPY002  (SB3 seeds the legacy global generator)
         random.setstate(st["python"])
@@ -752,11 +762,8 @@ def _continue_from(model: Any, plan: ResumePlan, log: Any) -> None:
             _set_env_generators(model.get_env(), st["envs"])
             _base_venv(model.get_env())._reset_seeds()  # the first reset continues each env's generator
     replay = plan.source / REPLAY_FILE
-    if replay.is_file() and hasattr(model, "load_replay_buffer"):
-        try:
-            model.load_replay_buffer(replay)
-        except Exception as err:
-            raise AgentError(f"--resume: cannot load {str(replay)!r} ({type(err).__name__}: {err})") from None
+    if replay.is_file() and getattr(model, "replay_buffer", None) is not None:
+        read_replay_buffer(model.replay_buffer, replay)
 
 
 def _csv_logger(path: Path, append: bool) -> Any:
@@ -805,18 +812,22 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
           command: str | None = None, resume: bool = False, overwrite: bool = False) -> TrainResult:
     """Train ``cfg`` and write everything into ``out`` (see the module docstring for the layout).
 
-    Everything that can fail on bad input (the config, the envs and their arguments,
-    the normalisation, the model, ``init_from``, the teacher) is built before ``out``
-    is created or touched: a failed start leaves the disk as it was. A directory that
-    holds anything is refused unless ``resume`` (continue the run in it) or
-    ``overwrite`` (move it aside to ``out.old-<time>`` first).
+    One writer per run directory: ``out``'s lock (:func:`agents.common.folder_lock`) is taken
+    before anything else and held to the end, so a second run into the same ``out`` is refused.
+    Everything that can fail on bad input (the config, the envs and their arguments, the first
+    reset of every training and evaluation env, the normalisation, the model, ``init_from``, the
+    teacher) is built and tried before ``out`` is created or touched: a failed start leaves the
+    disk as it was. A directory that holds anything is refused unless ``resume`` (continue the
+    run in it) or ``overwrite`` (move it aside to ``out.old-<time>`` first).
 
     SIGINT and SIGTERM (and a ``KeyboardInterrupt`` raised by one of
     ``extra_callbacks``) stop training at the next step; the model, statistics,
     resume state and ``meta.json`` (``"interrupted": true``, ``"stopped_by"``: the
     signal's name, else the exception's ``stopped_by`` attribute or ``KeyboardInterrupt``)
     are saved and the result says so. A stop while cloning saves the partly cloned policy
-    (``"phase": "pretrain"``).
+    (``"phase": "pretrain"``). An env that fails part-way through the run (a reset refused, a
+    step raising) stops it the same way: what was trained is saved (``"stopped_by": "error: ..."``)
+    and the result's :attr:`TrainResult.error` says what failed.
 
     Args:
         cfg: The configuration (for ``resume``, the run's own: :func:`resume_config`).
@@ -831,14 +842,36 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
         overwrite: Move a non-empty ``out`` aside before starting.
 
     Raises:
-        AgentError: bad configuration or output folder.
+        AgentError: bad configuration or output folder (:class:`~agents.common.FolderBusy`: another run
+            writes to it).
         StopRequested: a stop signal before training began (nothing written).
     """
-    import torch
-    from stable_baselines3.common.callbacks import CallbackList
-
-    log = log or sys.stderr
     out = Path(out)
+    with folder_lock(out):
+        return _train(cfg, out, tensorboard=tensorboard, progress_bar=progress_bar, extra_callbacks=extra_callbacks,
+                      verbose=verbose, log=log or sys.stderr, command=command, resume=resume, overwrite=overwrite)
+
+
+@dataclass
+class _Run:
+    """What :func:`train`'s steps share: the plan, the meta record and what was built."""
+
+    cfg: TrainConfig
+    out: Path
+    resume: bool
+    plan: ResumePlan | None
+    fresh: bool
+    meta: dict[str, Any]
+    previous_wall: float
+    log: Any
+    venv: Any = None
+    model: Any = None
+    eval_venv: Any = None
+
+
+def _start(cfg: TrainConfig, out: Path, resume: bool, overwrite: bool, command: str | None, log: Any
+           ) -> tuple[_Run, bool]:
+    """Check the run directory and the config, and the meta record of the run (nothing written)."""
     held = check_run_dir(out, resume=resume, overwrite=overwrite)
     plan = resume_plan(out, cfg) if resume else None
     algo_kwargs(cfg)
@@ -846,12 +879,6 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
     warning = _seed_warning(cfg)
     if warning:
         print(f"{PROG}: warning: {warning}", file=log)
-    use_tb = tensorboard and _tensorboard_available()
-    if tensorboard and not use_tb:
-        print(f"{PROG}: note: --tensorboard: the tensorboard package is not installed; no TensorBoard logs "
-              "(pip install tensorboard)", file=log)
-    torch.set_num_threads(cfg.torch_threads)
-    TqdmProgress, SavePolicyDir, StopOnSignal, Checkpoints, AtomicEval = _callbacks()
     meta: dict[str, Any] = {"algo": cfg.algo, "env_id": cfg.env_id, "env_kwargs": cfg.env_kwargs, "seed": cfg.seed,
                             "eval_seed": cfg.eval_seed, "n_envs": cfg.n_envs, "n_timesteps": cfg.n_timesteps,
                             "config": str(cfg.source) if cfg.source else None, "versions": _versions(),
@@ -869,142 +896,221 @@ def train(cfg: TrainConfig, out: str | Path, *, tensorboard: bool = False, progr
                                                       "restart": plan.restart, "command": command,
                                                       "at": time.strftime("%Y-%m-%dT%H:%M:%S")}]
     previous_wall = float(meta.pop("wall_s", 0.0) or 0.0) if not fresh else 0.0
+    return _Run(cfg, out, resume, plan, fresh, meta, previous_wall, log), held
 
-    with GracefulStop() as stop, contextlib.ExitStack() as closing:
-        # 1. Build everything; nothing is written yet.
+
+def probe_resets(cfg: TrainConfig) -> None:
+    """The first reset of every training and evaluation env, tried on envs of their own (seeded as
+    theirs: env ``i`` at ``seed + i``, the evaluation env at ``eval_seed``), so that an env refused at
+    reset fails the start before the run directory exists, without touching the training envs'
+    generators.
+
+    Raises:
+        AgentError: a reset refused (the env, the seed and the reason named).
+    """
+    parts = cfg.mixture or (MixturePart(cfg.env_id, cfg.n_envs, dict(cfg.env_kwargs)),)
+    first = 0
+    checks = []
+    for part in parts:
+        checks += [(part.env_id, part.env_kwargs, cfg.seed + first + j) for j in range(part.n_envs)]
+        first += part.n_envs
+    if cfg.eval_freq > 0:
+        checks += [(p.env_id, p.env_kwargs, cfg.eval_seed + (i if cfg.mixture else 0)) for i, p in enumerate(parts)]
+    for env_id, env_kwargs, seed in checks:
+        env = make_env(env_id, env_kwargs)
         try:
-            venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, vec_env=cfg.vec_env,
-                                     mixture=cfg.mixture, residual=cfg.residual)
+            env.reset(seed=seed)
+        except (ValueError, TypeError, RuntimeError) as err:
+            raise AgentError(f"{cfg.source or 'config'}: {env_id} with env_kwargs {dict(env_kwargs)!r}: its reset "
+                             f"with seed {seed} fails ({err})") from None
+        finally:
+            env.close()
+
+
+def _build(run: _Run, closing: contextlib.ExitStack, verbose: int) -> None:
+    """Step 1 of :func:`train`: the envs (their first resets tried), the normalisation, the model, the
+    evaluation env and the teacher; nothing is written."""
+    cfg, plan = run.cfg, run.plan
+    try:
+        venv = make_training_env(cfg.env_id, cfg.n_envs, cfg.seed, cfg.env_kwargs, vec_env=cfg.vec_env,
+                                 mixture=cfg.mixture, residual=cfg.residual)
+    except AgentError as err:
+        raise AgentError(f"{cfg.source or 'config'}: {cfg.env_id}.env_kwargs: {err}") from None
+    closing.callback(venv.close)
+    probe_resets(cfg)
+    venv = _stacked(venv, cfg.frame_stack)
+    if not run.fresh:
+        assert plan is not None
+        venv = _normalized_env(cfg, venv, plan.source, "--resume")
+    else:
+        venv = _normalized_env(cfg, venv, cfg.init_from, "init_from")
+    model = build_model(cfg, venv, verbose=verbose)
+    if not run.fresh:
+        assert plan is not None
+        _continue_from(model, plan, run.log)
+    elif cfg.init_from is not None:
+        _warm_start(cfg, model, run.meta)
+    if cfg.eval_freq > 0:
+        # One env of each task of a mixture: the evaluation episodes are shared among them.
+        eval_parts = tuple(dataclasses.replace(p, n_envs=1) for p in cfg.mixture)
+        eval_venv = make_training_env(cfg.env_id, max(1, len(eval_parts)), cfg.eval_seed, cfg.env_kwargs,
+                                      mixture=eval_parts, residual=cfg.residual)
+        closing.callback(eval_venv.close)
+        eval_venv = _stacked(eval_venv, cfg.frame_stack)
+        if cfg.normalize:
+            from stable_baselines3.common.vec_env import VecNormalize
+
+            eval_kw = {k: v for k, v in cfg.normalize_kwargs.items() if k not in ("norm_reward", "training")}
+            eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **eval_kw)
+        run.eval_venv = eval_venv
+    if cfg.pretrain is not None and run.fresh:
+        from ..controllers.baselines import make_baseline
+
+        probe = make_env(cfg.env_id, cfg.env_kwargs)
+        try:
+            make_baseline(cfg.pretrain.teacher, probe)
         except AgentError as err:
-            raise AgentError(f"{cfg.source or 'config'}: {cfg.env_id}.env_kwargs: {err}") from None
-        closing.callback(venv.close)
-        venv = _stacked(venv, cfg.frame_stack)
-        if not fresh:
-            assert plan is not None
-            venv = _normalized_env(cfg, venv, plan.source, "--resume")
+            raise AgentError(f"{cfg.source or 'config'}: {SOFTSOIL_KEY}.pretrain.teacher: {err}") from None
+        finally:
+            probe.close()
+    run.venv, run.model = venv, model
+
+
+def _open_run_dir(run: _Run, held: bool, use_tb: bool) -> None:
+    """Step 2 of :func:`train`: the run directory, its config and logs (call with signals deferred)."""
+    cfg, out = run.cfg, run.out
+    if held and not run.resume:
+        aside = move_aside(out)
+        print(f"{PROG}: note: --overwrite: the previous contents of {out} moved to {aside}", file=run.log)
+    try:
+        for sub in ("checkpoints", "eval", "monitor"):
+            (out / sub).mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise AgentError(f"--out {str(out)!r}: cannot create the folder ({err})") from None
+    if not run.resume:
+        if cfg.source is not None:
+            atomic_write_bytes(out / CONFIG_FILE, cfg.source.read_bytes())
         else:
-            venv = _normalized_env(cfg, venv, cfg.init_from, "init_from")
-        model = build_model(cfg, venv, verbose=verbose)
-        if not fresh:
-            assert plan is not None
-            _continue_from(model, plan, log)
-        elif cfg.init_from is not None:
-            _warm_start(cfg, model, meta)
-        eval_venv = None
-        if cfg.eval_freq > 0:
-            # One env of each task of a mixture: the evaluation episodes are shared among them.
-            eval_parts = tuple(dataclasses.replace(p, n_envs=1) for p in cfg.mixture)
-            eval_venv = make_training_env(cfg.env_id, max(1, len(eval_parts)), cfg.eval_seed, cfg.env_kwargs,
-                                          mixture=eval_parts, residual=cfg.residual)
-            closing.callback(eval_venv.close)
-            eval_venv = _stacked(eval_venv, cfg.frame_stack)
-            if cfg.normalize:
-                from stable_baselines3.common.vec_env import VecNormalize
+            atomic_write_text(out / CONFIG_FILE, yaml.safe_dump({cfg.env_id: cfg.hyperparams,
+                                                                 SOFTSOIL_KEY: cfg.softsoil}))
+    open_monitor_logs(run.venv, out / "monitor", append=run.resume)
+    run.model.set_logger(_logger(out, use_tb, append=run.resume))
 
-                eval_kw = {k: v for k, v in cfg.normalize_kwargs.items() if k not in ("norm_reward", "training")}
-                eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False, **eval_kw)
-        if cfg.pretrain is not None and fresh:
-            from ..controllers.baselines import make_baseline
 
-            probe = make_env(cfg.env_id, cfg.env_kwargs)
-            try:
-                make_baseline(cfg.pretrain.teacher, probe)
-            except AgentError as err:
-                raise AgentError(f"{cfg.source or 'config'}: {SOFTSOIL_KEY}.pretrain.teacher: {err}") from None
-            finally:
-                probe.close()
+def _train_callbacks(run: _Run, stop: GracefulStop, wall: Any, progress_bar: bool, verbose: int,
+                     extra_callbacks: Sequence[Any]) -> tuple[list[Any], bool]:
+    """The SB3 callbacks of a run (stop, progress, checkpoints, evaluation) and whether SB3's rich bar shows."""
+    cfg, model, out = run.cfg, run.model, run.out
+    TqdmProgress, SavePolicyDir, StopOnSignal, Checkpoints, AtomicEval = _callbacks()
+    callbacks: list[Any] = [StopOnSignal(stop, run.log)]
+    use_rich = progress_bar and _rich_available()
+    if progress_bar and not use_rich:
+        print(f"{PROG}: note: rich is not installed: plain tqdm progress bar (pip install rich for SB3's)",
+              file=run.log)
+        callbacks.append(TqdmProgress(cfg.n_timesteps, model.num_timesteps))
+    if cfg.checkpoint_freq > 0:
+        callbacks.append(Checkpoints(out / "checkpoints", max(cfg.checkpoint_freq // cfg.n_envs, 1), run.meta, wall))
+    if run.eval_venv is not None:
+        ev_cb = AtomicEval(run.eval_venv, n_eval_episodes=cfg.eval_episodes,
+                           eval_freq=max(cfg.eval_freq // cfg.n_envs, 1), log_path=str(out / "eval"),
+                           best_model_save_path=None, deterministic=True, verbose=verbose,
+                           callback_on_new_best=SavePolicyDir(out / "eval" / "best", run.meta))
+        if not run.fresh:
+            _eval_history(ev_cb, out / "eval")
+        callbacks.append(ev_cb)
+    callbacks.extend(extra_callbacks)
+    for cb in callbacks:  # a resumed run keeps the cadence of evaluations and checkpoints
+        cb.n_calls = model.num_timesteps // cfg.n_envs
+    return callbacks, use_rich
 
-        # 2. The run directory (signals only recorded: it is written whole).
-        with stop.deferred():
-            if held and not resume:
-                aside = move_aside(out)
-                print(f"{PROG}: note: --overwrite: the previous contents of {out} moved to {aside}", file=log)
-            try:
-                for sub in ("checkpoints", "eval", "monitor"):
-                    (out / sub).mkdir(parents=True, exist_ok=True)
-            except OSError as err:
-                raise AgentError(f"--out {str(out)!r}: cannot create the folder ({err})") from None
-            if not resume:
-                if cfg.source is not None:
-                    atomic_write_bytes(out / CONFIG_FILE, cfg.source.read_bytes())
-                else:
-                    atomic_write_text(out / CONFIG_FILE, yaml.safe_dump({cfg.env_id: cfg.hyperparams,
-                                                                         SOFTSOIL_KEY: cfg.softsoil}))
-            open_monitor_logs(venv, out / "monitor", append=resume)
-            model.set_logger(_logger(out, use_tb, append=resume))
 
+@dataclass
+class _Outcome:
+    """How step 3 of :func:`train` ended."""
+
+    interrupted: bool = False
+    forced_by: str = "KeyboardInterrupt"
+    """What stopped a run that no signal of this process stopped."""
+    phase: str = "train"
+    error: str | None = None
+    """What failed in an env part-way through the run (``None``: nothing)."""
+
+
+def _learn(run: _Run, stop: GracefulStop, callbacks: list[Any], use_rich: bool) -> _Outcome:
+    """Step 3 of :func:`train`: clone (``pretrain``) and train, until done, stopped or failed."""
+    from stable_baselines3.common.callbacks import CallbackList
+
+    cfg, model, out = run.cfg, run.model, run.out
+    res = _Outcome(phase="pretrain" if cfg.pretrain is not None and run.fresh else "train")
+    try:
+        if cfg.pretrain is not None and res.phase == "pretrain" and not stop.requested:
+            print(f"{PROG}: pretraining: cloning {cfg.pretrain.teacher!r} over {cfg.pretrain.steps} steps "
+                  f"(pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=run.log, flush=True)
+            run.meta["pretrain"] = behaviour_clone(model, run.venv, cfg.pretrain, cfg.env_id, cfg.env_kwargs,
+                                                   cfg.seed, float(cfg.hyperparams.get("gamma", 0.99)))
+            with stop.deferred():
+                save_policy_dir(model, out / "pretrained", {**run.meta, "timesteps": 0, "interrupted": False})
+            print(f"{PROG}: pretrained: action MSE {run.meta['pretrain']['action_mse']:.4f}, value MSE "
+                  f"{run.meta['pretrain']['value_mse']:.4f} -> {out / 'pretrained'}", file=run.log)
+            res.phase = "train"
+        if res.phase == "train" and not stop.requested:
+            with stop.polled():
+                model.learn(total_timesteps=cfg.n_timesteps - model.num_timesteps,
+                            callback=CallbackList(callbacks), progress_bar=use_rich, reset_num_timesteps=run.fresh)
+        res.interrupted = stop.requested
+    except KeyboardInterrupt as err:
+        res.interrupted = True
+        res.forced_by = str(getattr(err, "stopped_by", "KeyboardInterrupt"))
+    except Exception as err:  # an env failing part-way (a refused reset, ...): save what was trained, then say so
+        res.interrupted = True
+        res.error = " ".join(f"{type(err).__name__}: {err}".split())
+        res.forced_by = f"error: {res.error}"
+    finally:
+        for cb in callbacks:
+            if type(cb).__name__ == "TqdmProgress":
+                cb.on_training_end()
+    return res
+
+
+def _train(cfg: TrainConfig, out: Path, *, tensorboard: bool, progress_bar: bool, extra_callbacks: Sequence[Any],
+           verbose: int, log: Any, command: str | None, resume: bool, overwrite: bool) -> TrainResult:
+    """:func:`train` with ``out``'s lock held."""
+    import torch
+
+    run, held = _start(cfg, out, resume, overwrite, command, log)
+    use_tb = tensorboard and _tensorboard_available()
+    if tensorboard and not use_tb:
+        print(f"{PROG}: note: --tensorboard: the tensorboard package is not installed; no TensorBoard logs "
+              "(pip install tensorboard)", file=log)
+    torch.set_num_threads(cfg.torch_threads)
+    with GracefulStop() as stop, contextlib.ExitStack() as closing:
+        _build(run, closing, verbose)  # 1. everything built and tried; nothing written yet
+        with stop.deferred():  # 2. the run directory (signals only recorded: it is written whole)
+            _open_run_dir(run, held, use_tb)
         t0 = time.perf_counter()
 
         def wall() -> float:
-            return previous_wall + time.perf_counter() - t0
+            return run.previous_wall + time.perf_counter() - t0
 
-        callbacks: list[Any] = [StopOnSignal(stop, log)]
-        use_rich = progress_bar and _rich_available()
-        if progress_bar and not use_rich:
-            print(f"{PROG}: note: rich is not installed: plain tqdm progress bar (pip install rich for SB3's)",
-                  file=log)
-            callbacks.append(TqdmProgress(cfg.n_timesteps, model.num_timesteps))
-        if cfg.checkpoint_freq > 0:
-            callbacks.append(Checkpoints(out / "checkpoints", max(cfg.checkpoint_freq // cfg.n_envs, 1), meta, wall))
-        if eval_venv is not None:
-            ev_cb = AtomicEval(eval_venv, n_eval_episodes=cfg.eval_episodes,
-                               eval_freq=max(cfg.eval_freq // cfg.n_envs, 1), log_path=str(out / "eval"),
-                               best_model_save_path=None, deterministic=True, verbose=verbose,
-                               callback_on_new_best=SavePolicyDir(out / "eval" / "best", meta))
-            if not fresh:
-                _eval_history(ev_cb, out / "eval")
-            callbacks.append(ev_cb)
-        callbacks.extend(extra_callbacks)
-        for cb in callbacks:  # a resumed run keeps the cadence of evaluations and checkpoints
-            cb.n_calls = model.num_timesteps // cfg.n_envs
-
-        # 3. Train.
-        interrupted = False
-        forced_by = "KeyboardInterrupt"  # what stopped a run that no signal of this process stopped
-        phase = "pretrain" if cfg.pretrain is not None and fresh else "train"  # a stop before cloning: clone again
-        start_steps = int(model.num_timesteps)
-        try:
-            if cfg.pretrain is not None and phase == "pretrain" and not stop.requested:
-                print(f"{PROG}: pretraining: cloning {cfg.pretrain.teacher!r} over {cfg.pretrain.steps} steps "
-                      f"(pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log, flush=True)
-                meta["pretrain"] = behaviour_clone(model, venv, cfg.pretrain, cfg.env_id, cfg.env_kwargs, cfg.seed,
-                                                   float(cfg.hyperparams.get("gamma", 0.99)))
-                with stop.deferred():
-                    save_policy_dir(model, out / "pretrained", {**meta, "timesteps": 0, "interrupted": False})
-                print(f"{PROG}: pretrained: action MSE {meta['pretrain']['action_mse']:.4f}, value MSE "
-                      f"{meta['pretrain']['value_mse']:.4f} -> {out / 'pretrained'}", file=log)
-                phase = "train"
-            if phase == "train" and not stop.requested:
-                with stop.polled():
-                    model.learn(total_timesteps=cfg.n_timesteps - model.num_timesteps,
-                                callback=CallbackList(callbacks), progress_bar=use_rich,
-                                reset_num_timesteps=fresh)
-            interrupted = stop.requested
-        except KeyboardInterrupt as err:
-            interrupted = True
-            forced_by = str(getattr(err, "stopped_by", "KeyboardInterrupt"))
-        finally:
-            for cb in callbacks:
-                if isinstance(cb, TqdmProgress):
-                    cb.on_training_end()
-
-        # 4. Save (signals only recorded), then close the envs.
-        with stop.deferred():
-            steps = int(model.num_timesteps)
+        callbacks, use_rich = _train_callbacks(run, stop, wall, progress_bar, verbose, extra_callbacks)
+        start_steps = int(run.model.num_timesteps)
+        res = _learn(run, stop, callbacks, use_rich)  # 3. train
+        with stop.deferred():  # 4. save (signals only recorded), then close the envs
+            steps = int(run.model.num_timesteps)
             seg = time.perf_counter() - t0
             rate = (steps - start_steps) / seg if seg > 0 else math.nan
-            save_policy_dir(model, out, {**meta, "timesteps": steps, "interrupted": interrupted, "phase": phase,
-                                         "stopped_by": stop.name if stop.requested else
-                                         (forced_by if interrupted else None),
-                                         "wall_s": round(wall(), 2), "steps_per_s": round(rate, 1)},
-                            resume_state=phase == "train",
-                            replay_buffer=interrupted and phase == "train" and cfg.algo == "sac")
-            if not interrupted:
+            save_policy_dir(run.model, out, {**run.meta, "timesteps": steps, "interrupted": res.interrupted,
+                                             "phase": res.phase, "stopped_by": stop.name if stop.requested else
+                                             (res.forced_by if res.interrupted else None),
+                                             "wall_s": round(wall(), 2), "steps_per_s": round(rate, 1)},
+                            resume_state=res.phase == "train",
+                            replay_buffer=res.interrupted and res.phase == "train" and cfg.algo == "sac")
+            if not res.interrupted:
                 with contextlib.suppress(FileNotFoundError):
                     (out / REPLAY_FILE).unlink()  # a finished run's buffer is not kept (see the docstring)
             closing.close()
-    return TrainResult(out=out, timesteps=steps, interrupted=interrupted, wall_s=seg, steps_per_s=rate,
-                       signal=stop.signum)
+    return TrainResult(out=out, timesteps=steps, interrupted=res.interrupted, wall_s=seg, steps_per_s=rate,
+                       signal=stop.signum, error=res.error)
 
 
 def resume_config(out: str | Path, config: str | Path | None = None, env_id: str | None = None,
@@ -1047,7 +1153,7 @@ def resume_config(out: str | Path, config: str | Path | None = None, env_id: str
 def _parser() -> argparse.ArgumentParser:
     p = CliParser(prog=command_name("training.train"),
                 description="Train PPO or SAC (stable-baselines3) on a LAV env from a YAML in the rl-zoo3 layout; "
-                            "writes model.zip, vecnormalize.pkl, checkpoints, evaluations and logs. SIGINT and "
+                            "writes model.zip, vecnormalize.json, checkpoints, evaluations and logs. SIGINT and "
                             "SIGTERM stop it and save; --resume continues.")
     p.add_argument("--config", default=None, metavar="PATH_OR_NAME",
                    help="training YAML, e.g. configs/agents/ppo_dry_sand.yaml, or a shipped name (ppo_dry_sand); "
@@ -1111,6 +1217,10 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(stopped, "signum", None)
         print(f"{PROG}: stopped before training began; nothing written", file=sys.stderr)
         return stop_exit_code(signum)
+    if result.error is not None:
+        print(f"{PROG}: error: the run stopped at step {result.timesteps}: {result.error}; what was trained is saved "
+              f"in {result.out} (python -m agents.evaluation.evaluate --policy {result.out} ...)", file=sys.stderr)
+        return 1
     state = "interrupted" if result.interrupted else "done"
     print(f"{state}: {result.timesteps} steps in {result.wall_s:.1f} s ({result.steps_per_s:.0f} steps/s)")
     print(f"wrote: {result.out / MODEL_FILE}, {result.out / VECNORM_FILE}, {result.out / META_FILE}")

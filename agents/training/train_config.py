@@ -17,10 +17,11 @@ two kinds of top-level key (any other, a misspelt ``softsoil`` say, is refused):
   (default 1), ``policy`` (default ``MlpPolicy``), ``normalize`` (default ``false``, as
   in rl-zoo3; ``true``, or a string/mapping of ``VecNormalize`` arguments among
   ``norm_obs``, ``norm_reward`` (default ``true`` both), ``clip_obs``, ``clip_reward``,
-  ``epsilon``, ``gamma``, e.g. ``"dict(norm_obs=True, norm_reward=False)"``; the
+  ``epsilon``, ``gamma``, e.g. ``"dict(norm_obs=True, norm_reward=False)"``, read as data; the
   return statistics use the algorithm's ``gamma``, so a different ``gamma`` here is
-  refused), ``policy_kwargs`` (a string evaluated with ``nn`` = ``torch.nn``, as
-  rl-zoo3 does), ``env_kwargs`` (the env's keyword arguments, passed to ``gym.make``;
+  refused), ``policy_kwargs`` (rl-zoo3's expression string, read as data and never
+  evaluated, or a mapping: the keys of :data:`agents.policy_kwargs.POLICY_KWARGS`, the
+  activation by name, :mod:`agents.policy_kwargs`), ``env_kwargs`` (the env's keyword arguments, passed to ``gym.make``;
   none by default), schedules ``lin_<value>`` for ``learning_rate``/``clip_range``/
   ``clip_range_vf``; every other key goes to the algorithm's constructor, with SB3's
   defaults for those not given, and must be of the kind of SB3's default (a
@@ -76,8 +77,9 @@ from typing import Any
 
 from softsoil_env.params import ParameterError
 
-from ..common import META_FILE, MODEL_FILE, VECNORM_FILE, AgentError, policy_dir, read_yaml_file
+from ..common import META_FILE, MODEL_FILE, VECNORM_FILE, AgentError, has_statistics, policy_dir, read_yaml_file
 from ..controllers.residual import ResidualSettings, residual_settings
+from ..policy_kwargs import parse_expression, policy_kwargs, to_sb3
 from .pretrain import PretrainConfig, pretrain_config
 
 __all__ = ["ALGOS", "MAX_FRAME_STACK", "MIXTURE_KEYS", "NORMALIZE_KEYS", "RESERVED_KEYS", "RL_ZOO_KEYS",
@@ -98,7 +100,7 @@ SOFTSOIL_DEFAULTS: dict[str, Any] = {
     "vec_env": "native",
     "device": "cpu",          # a small MLP trains faster on the CPU than on a GPU
     "torch_threads": 1,       # one thread per process: faster for small MLPs, and leaves cores to the envs
-    "init_from": None,        # a policy directory (model.zip + vecnormalize.pkl) to start from, or None
+    "init_from": None,        # a policy directory (model.zip + vecnormalize.json) to start from, or None
     "init_log_std": None,     # with init_from: reset the policy's log standard deviation to this (more exploration)
     "bounded_mean": False,    # PPO: tanh on the action mean (agents.nets.TanhMeanPolicy), so it cannot sit past a limit
     "pretrain": None,         # PPO: behaviour-clone a baseline first (agents.training.pretrain),
@@ -180,21 +182,6 @@ class TrainConfig:
     softsoil: dict[str, Any] = field(default_factory=dict)
     """The ``softsoil`` block as written (for the ``config.yaml`` of a config that came from no file)."""
 
-
-
-def _safe_eval(text: str, key: str) -> Any:
-    """Evaluate rl-zoo3's Python-expression strings (``"dict(net_arch=[64, 64], activation_fn=nn.Tanh)"``).
-
-    Only ``dict``, ``list``, ``tuple``, ``True``/``False``/``None`` and ``nn`` (torch.nn) are in
-    scope: configs are trusted files, but a typo should fail with the key named.
-    """
-    from torch import nn
-
-    scope = {"dict": dict, "list": list, "tuple": tuple, "nn": nn, "True": True, "False": False, "None": None}
-    try:
-        return eval(text, {"__builtins__": {}}, scope)
-    except Exception as err:
-        raise AgentError(f"{key} = {text!r}: cannot evaluate ({type(err).__name__}: {err})") from None
 
 
 def _positive_int(owner: str, key: str, value: Any, allow_zero: bool = False, where: str = "config") -> int:
@@ -402,7 +389,7 @@ def _normalize(where: str, env_id: str, hp: Mapping[str, Any]) -> tuple[bool, di
     if "normalize" not in hp:
         return False, {}
     raw = hp["normalize"]
-    nv = _safe_eval(raw, f"{where}: {env_id}.normalize") if isinstance(raw, str) else raw
+    nv = parse_expression(raw, f"{where}: {env_id}.normalize") if isinstance(raw, str) else raw
     if isinstance(nv, bool):
         normalize, kw = nv, {}
     elif isinstance(nv, dict):
@@ -496,7 +483,7 @@ def _init_dir(where: str, value: Any, algo: str) -> Path | None:
         raise AgentError(f"{where}: {SOFTSOIL_KEY}.init_from = {value!r}: expected a policy directory's path "
                          "or a shipped policy's name")
     d = policy_dir(value) or Path(value)
-    missing = [f for f in (MODEL_FILE, VECNORM_FILE) if not (d / f).is_file()]
+    missing = [f for f, ok in ((MODEL_FILE, (d / MODEL_FILE).is_file()), (VECNORM_FILE, has_statistics(d))) if not ok]
     if missing:
         raise AgentError(f"{where}: {SOFTSOIL_KEY}.init_from = {str(value)!r}: missing {', '.join(missing)} "
                          "(expected a policy directory written by agents.training.train)")
@@ -581,10 +568,7 @@ def algo_kwargs(cfg: TrainConfig) -> dict[str, Any]:
         hp[key] = _checked_kind(where, f"{cfg.env_id}.{key}", v, params[key].default, cls.__name__)
     pk = cfg.hyperparams.get("policy_kwargs")
     if pk is not None:
-        pk_v = _safe_eval(pk, f"{where}: {cfg.env_id}.policy_kwargs") if isinstance(pk, str) else pk
-        if not isinstance(pk_v, dict):
-            raise AgentError(f"{where}: {cfg.env_id}.policy_kwargs = {pk!r}: expected a mapping (dict(...))")
-        hp["policy_kwargs"] = dict(pk_v)
+        hp["policy_kwargs"] = to_sb3(policy_kwargs(pk, f"{where}: {cfg.env_id}.policy_kwargs"))
     return hp
 
 

@@ -76,6 +76,70 @@ VR_TE, VR_MEAN_SLIP, VR_MEAN_DEPTH, VR_ENERGY, VR_BELLY_LOAD, VR_DP_W = range(le
 VR_EXCESS = len(VEHICLE_READINGS)
 
 
+def action_array(actions: npt.ArrayLike) -> FloatArray:
+    """``actions`` as a float64 array: real numbers only (Python or numpy floats and integers).
+
+    Raises:
+        ValueError: a masked array (its masked entries would be taken as numbers), or entries that
+            are not real numbers: complex, boolean, string or object values (named by their dtype).
+    """
+    if isinstance(actions, np.ma.MaskedArray):
+        raise ValueError(f"actions = {actions!r}: a masked array; expected plain real numbers (no mask)")
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"actions = {actions!r} (dtype {a.dtype}): expected real numbers (floats or integers), not "
+                         f"{_DTYPE_KINDS.get(a.dtype.kind, 'values of dtype ' + str(a.dtype))}")
+    return a.astype(np.float64, copy=False)
+
+
+#: What a refused action array holds, by numpy dtype kind.
+_DTYPE_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes", "O": "objects",
+                "M": "dates", "m": "time spans", "V": "raw records"}
+
+
+class StepRecord:
+    """An episode's controls since its start, one row per step (what a copy of the env replays).
+
+    At most ``cap`` rows (the steps of the episode's time limit), grown as needed: what a pickle
+    of the env keeps is bounded by its ``time_limit`` and ``control_hz``.
+    """
+
+    def __init__(self, width: int, cap: int) -> None:
+        self.width = width
+        self.cap = max(1, int(cap))
+        self._rows = np.zeros((0, width))
+        self.n = 0
+
+    @property
+    def full(self) -> bool:
+        """Whether ``cap`` rows are held (the episode reached its time limit)."""
+        return self.n >= self.cap
+
+    def clear(self) -> None:
+        """A new episode: no rows."""
+        self.n = 0
+
+    def append(self, row: npt.ArrayLike) -> None:
+        """Add one step's controls (refused past ``cap``: the caller refuses the step first)."""
+        if self.full:
+            raise ValueError(f"step record full: {self.cap} steps, the episode's time limit")
+        if self.n == len(self._rows):
+            grown = np.zeros((min(max(2 * self.n, 64), self.cap), self.width))
+            grown[:self.n] = self._rows[:self.n]
+            self._rows = grown
+        self._rows[self.n] = row
+        self.n += 1
+
+    def rows(self) -> FloatArray:
+        """The rows held, a copy."""
+        return self._rows[:self.n].copy()
+
+    def extend(self, rows: npt.ArrayLike) -> None:
+        """Add several rows (an unpickled record)."""
+        for row in np.asarray(rows, dtype=np.float64).reshape(-1, self.width):
+            self.append(row)
+
+
 class EpisodeBatch:
     """``n`` episodes of ``spec``, one storage slot each.
 
@@ -184,7 +248,7 @@ class EpisodeBatch:
         Raises:
             ValueError: a wrong shape, or NaN or infinite actions.
         """
-        a = np.asarray(actions, dtype=np.float64)
+        a = action_array(actions)
         k = self.n_actions
         if a.shape != (n, k) and not (n == 1 and a.shape == (k,)):
             raise ValueError(f"actions of shape {a.shape}: expected {(n, k) if n > 1 else (k,)}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import inspect
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -11,11 +12,12 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
+from ..layout import N_AXLES, N_WHEELS
 from ..params import ParameterError
 from ..physics.simulation import Simulation
 from . import task
-from .batch import EpisodeBatch
-from .spec import GeneratorSnapshot, make_spec, restore, snapshot
+from .batch import EpisodeBatch, StepRecord
+from .spec import GeneratorSnapshot, make_spec, portable_arguments, portable_spec, restore, snapshot
 
 _LAYOUT = task.VEHICLE_LAYOUT
 _SPEC_SIGNATURE = inspect.signature(make_spec)
@@ -84,7 +86,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
       100 m/s, or a hull or wheel centre is more than the tire radius below the original
       surface; the state has left physical bounds and the episode cannot go on;
     * truncated: the time limit ``time_limit`` s of simulated time (40 s by default, the
-      paper's run), for any ``control_hz``: the ids are registered with no step limit.
+      paper's run), for any ``control_hz``: the ids are registered with no step limit. A step
+      after it is refused (``ResetNeeded``): what a copy of the env replays is bounded by it.
 
     ## Arguments
 
@@ -96,17 +99,19 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     ("lean_clay", 300)]``, the same every episode; it replaces ``terrain``, ``mixed_terrains``,
     ``layout_seed`` and ``segment_length``, ``course_length`` defaults to its total and a longer
     one extends its last segment), ``segment_length``
-    ((min, max) m), ``course_length`` (m, default 1000: the fastest vehicle covers about 960 m in
-    40 s, so the distance in 40 s is not cut short by the course's end), ``gvw_klb`` (a weight, or a
+    ((min, max) m, at least 1 m and at most 2000 segments), ``course_length`` (m, default 1000: the
+    fastest vehicle covers about 960 m in 40 s, so the distance in 40 s is not cut short by the
+    course's end; at most 10 000), ``gvw_klb`` (a weight, or a
     (low, high) range drawn per reset, within 16..40 for the LAV; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (60..400, default per terrain), ``max_torque`` (N m per
     unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (2..100, default 20),
-    ``physics_dt`` (s, 1e-3..0.01, default 0.005), ``settle_time`` (s, default 0.25), ``grade_deg`` (-15..15),
-    ``time_limit`` (s, default 40), ``soil_scatter`` (default 0.05), ``initial_speed``
+    ``physics_dt`` (s, 1e-3..0.01, default 0.005), ``settle_time`` (s, 0..10, default 0.25), ``grade_deg``
+    (-15..15), ``time_limit`` (s, default 40, at most 600), ``soil_scatter`` (default 0.05), ``initial_speed``
     (m/s or a (low, high) range, within -30..30), the reward and termination weights of
     :class:`~softsoil_env.envs.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,
     ``energy_weight``, ``progress_weight``, ``stuck_time``, ``stuck_distance``,
-    ``stuck_min_time``, ``stuck_depth``, ``pitch_limit_deg``, ``stuck_penalty``), ``model`` (the soil-tire model:
+    ``stuck_min_time``, ``stuck_depth`` (at most 0.9), ``pitch_limit_deg``, ``stuck_penalty``), ``model`` (the
+    soil-tire model:
     ``"full"`` by default, ``"paper"`` for the reference paper's, or a mapping of
     :class:`~softsoil_env.params.ModelParams` switches such as ``{"slip_sinkage": False}``;
     ``docs/model.md``), ``render_mode``. The traction-limited tasks add a slope,
@@ -137,7 +142,17 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     cost energy on firm soil.
 
     ``reset(options=...)`` accepts ``gvw_klb``, ``initial_speed`` and ``soil_scatter``
-    for that episode.
+    for that episode (checked before anything of the env changes).
+
+    Every number is a real number (numpy scalars accepted; strings, booleans and ``None``
+    refused), and every refusal names the argument, the value and the range in the argument's
+    own unit (:data:`softsoil_env.envs.spec.NUMBER_ARGS`). A terrain must lie within the span of
+    the shipped soils (:data:`softsoil_env.envs.spec.SOIL_ENVELOPE`), and a course of several soils
+    (``mixed_terrains``, ``course``, a ``randomisation``) only of soils that carry the vehicle
+    on its wheels: a soil that cannot (snow; heavy clay above about 16 klb) runs as a course of
+    its own, where the vehicle settles on its belly and the episode ends immobilised. These are
+    the ranges ``python -m softsoil_env.studies.robustness`` shows sound under any action sequence
+    (``docs/robustness.md``).
 
     ## Info
 
@@ -179,6 +194,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         #: What every episode is drawn from (:func:`~softsoil_env.envs.spec.make_spec` of the arguments).
         self.episode_spec = make_spec(**kwargs)
         es = self.episode_spec
+        # The arguments as a copy rebuilds the env from: what was read from files, not the files.
+        self._portable_kwargs = {"render_mode": render_mode, **portable_arguments(kwargs, es)}
         self.render_mode = render_mode
         self.action_mode = es.action_mode
         self.max_torque = es.max_torque
@@ -200,7 +217,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         # What rebuilds the episode in a copy: the generator and options it began with, and
         # the drive torques [N m] of each step since (see __getstate__).
         self._episode_start: tuple[GeneratorSnapshot, dict[str, Any] | None] | None = None
-        self._episode_torques: list[npt.NDArray[np.float64]] = []
+        self._episode_torques = StepRecord(N_WHEELS + (N_AXLES if es.inflation_mode is not None else 0),
+                                           math.ceil(es.time_limit / es.sim.control_dt - 1e-9))
 
     @property
     def dt(self) -> float:
@@ -233,13 +251,14 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         (the simulation is deterministic). Unpickling costs the replay of the episode so
         far (about 0.06 s for a 40-s episode at 20 Hz).
         """
-        return {"init_kwargs": self._init_kwargs, "np_random": self.np_random,
-                "np_random_seed": self._np_random_seed, "spec": self.spec,
-                "episode_start": self._episode_start, "episode_torques": self._episode_torques}
+        return {"init_kwargs": self._portable_kwargs, "config": self._init_kwargs, "np_random": self.np_random,
+                "np_random_seed": self._np_random_seed, "spec": portable_spec(self.spec, self._portable_kwargs),
+                "episode_start": self._episode_start, "episode_torques": self._episode_torques.rows()}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         """Rebuild from :meth:`__getstate__`: construct, restart the episode and replay its steps."""
         self.__init__(**state["init_kwargs"])  # type: ignore[misc]
+        self._init_kwargs = state["config"]
         self.spec = state["spec"]
         start = state["episode_start"]
         if start is not None:
@@ -247,8 +266,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             self._begin_episode(start[1])
             assert self._batch is not None
             for torques in state["episode_torques"]:
-                self._batch.advance(self._slots, torques)
-            self._episode_torques = list(state["episode_torques"])
+                self._batch.advance(self._slots, torques[None, :])
+            self._episode_torques.extend(state["episode_torques"])
         self.np_random = state["np_random"]
         self._np_random_seed = state["np_random_seed"]
 
@@ -256,8 +275,12 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        if seed is not None and not (isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_))
+                                     and seed >= 0):
+            raise ParameterError(f"seed = {seed!r}: expected None or an integer >= 0")
+        options = self.episode_spec.check_options(options)  # before anything of the env changes
         super().reset(seed=seed)
-        self._begin_episode(options)
+        self._begin_episode(options or None)
         assert self._batch is not None
         info = self._info(stepped=False)
         if self.render_mode == "human":
@@ -269,7 +292,8 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         start = (snapshot(self.np_random), copy.deepcopy(options))
         if self._batch is None:
             self._batch = EpisodeBatch(self.episode_spec, 1)
-        self.sim, self._episode_start, self._episode_torques = None, None, []
+        self.sim, self._episode_start = None, None
+        self._episode_torques.clear()
         self.sim = self._batch.begin(0, self.np_random, options)
         self._episode_start = start
 
@@ -277,12 +301,14 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         if self.sim is None or self._batch is None:
             raise gym.error.ResetNeeded("call reset() before step()")
         batch = self._batch
+        if self._episode_torques.full:
+            raise gym.error.ResetNeeded(f"the episode reached its time limit ({self.time_limit:g} s): call reset()")
         try:
             torques = batch.torques(action, 1)
         except ValueError as err:
             raise ValueError(f"{err} (action space {self.action_space})") from None
         batch.advance(self._slots, torques)
-        self._episode_torques.append(torques)
+        self._episode_torques.append(torques[0])
         reward = float(batch.task.reward[0])
         terminated = bool(batch.flags[0].any())
         truncated = bool(not terminated and self.sim.time >= self.time_limit - 1e-9)

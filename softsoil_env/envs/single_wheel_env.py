@@ -36,29 +36,67 @@ from ..layout import (
     WS_DIR,
     WS_RADIUS,
 )
-from ..params import G, ParameterError, RewardParams, SimulationParams, value_range
+from ..params import G, ParameterError, RewardParams, SimulationParams, check_number_or_range
 from ..physics import soil_tire as st
 from ..physics.contact import kernel_params, one_slot, out_of_bounds, wheel_soil_step
 from ..physics.terrain import Course, TrackMemory
 from . import task
+from .batch import StepRecord, action_array
 from .spec import (
+    CONTROL_HZ_RANGE,
     CTIS_RANGE_KPA,
     CTIS_RATE_KPA_S,
+    MAX_SETTLE_TIME,
+    MAX_TIME_LIMIT,
+    PHYSICS_DT_RANGE,
+    GeneratorSnapshot,
     TerrainArg,
     allowed_speed,
     check_inflation_kpa,
-    check_max_torque,
-    check_physics_dt,
+    check_numbers,
     check_torque_range,
     inflation_settings,
     inflation_target,
+    portable_spec,
+    restore,
+    snapshot,
     torque_action_map,
 )
+from .spec import NUMBER_ARGS as VEHICLE_NUMBER_ARGS
+from .spec import NUMBER_NOTES as VEHICLE_NUMBER_NOTES
 
-#: Wheel loads [kN] the env accepts: over 800 random and bang-bang steps on dry sand, lete
-#: sand, sandy loam and clayey soil the guard never fired up to 25 kN; at 30 kN a wheel fell
-#: through dry sand. Snow and heavy clay cannot carry loads near it (refused at reset).
-LOAD_KN_RANGE = (1.0, 25.0)
+#: Wheel loads [kN] the env accepts: where the robustness script (``python -m softsoil_env.studies.robustness``,
+#: mixed action kinds) finds the wheel carried on every shipped soil that carries it at all; at 25 kN a
+#: wheel held under reversing torque sank through dry sand. Snow and heavy clay cannot carry loads near it
+#: (refused at reset).
+LOAD_KN_RANGE = (1.0, 20.0)
+LOAD_NOTE = "above, a wheel under reversing torque sinks through dry sand"
+#: The rig's largest torque scale [N m] (``max_torque``): twice its default. The rig's drive has no engine
+#: to cap its power (the vehicle's 205 kW does), and above about 6 kN m a wheel spinning at the drive's top
+#: speed digs itself a wheel's depth into dry sand within one control step.
+MAX_TORQUE = 6000.0
+#: The longest soil track [m] (``track_length``): 0.6 MB of soil memory per km.
+MAX_TRACK_LENGTH = 10_000.0
+#: The rig's wheel mass [kg] and spin inertia [kg m^2] (``wheel_mass``, ``wheel_spin_inertia``): about the
+#: LAV's own (180 kg, 20 kg m^2, ``configs/vehicles/lav25.yaml``), within a factor of 2.5 either way.
+WHEEL_MASS_RANGE = (72.0, 450.0)
+SPIN_INERTIA_RANGE = (8.0, 50.0)
+#: The rig's numeric arguments with a fixed range: ``(low, high, unit, low end open)`` (as the vehicle env's
+#: :data:`softsoil_env.envs.spec.NUMBER_ARGS`, whose reward and immobilisation entries it shares).
+NUMBER_ARGS: dict[str, tuple[float, float, str, bool]] = {
+    "max_torque": (0.0, MAX_TORQUE, "N m", True),
+    "track_length": (0.0, MAX_TRACK_LENGTH, "m", True),
+    "control_hz": (*CONTROL_HZ_RANGE, "Hz", False),
+    "physics_dt": (*PHYSICS_DT_RANGE, "s", False),
+    "settle_time": (0.0, MAX_SETTLE_TIME, "s", False),
+    "time_limit": (0.0, MAX_TIME_LIMIT, "s", True),
+    "wheel_mass": (*WHEEL_MASS_RANGE, "kg", False),
+    "wheel_spin_inertia": (*SPIN_INERTIA_RANGE, "kg m^2", False),
+    **{k: VEHICLE_NUMBER_ARGS[k] for k in ("slip_threshold", "slip_weight", "energy_weight", "stuck_time",
+                                            "stuck_distance", "stuck_min_time", "stuck_depth", "stuck_penalty")},
+}
+NUMBER_NOTES = {**VEHICLE_NUMBER_NOTES, "track_length": f"its soil memory is kept in full; at most "
+                                                         f"{MAX_TRACK_LENGTH:g} m"}
 
 #: The rig's body observation: the carriage's speed (the wheel's blocks come first, one entry each).
 _BODY = ("carriage_speed",)
@@ -117,10 +155,12 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     ## Arguments
 
     ``terrain`` (a preset name, a ``.yaml`` path, a mapping of a preset file's keys or a
-    :class:`~softsoil_env.params.TerrainParams`; default ``"dry_sand"``), ``load_kn`` (default 15.6 kN, or a range),
-    ``inflation_kpa`` (default per terrain), ``max_torque`` (default 3000 N m),
-    ``track_length`` (m, default 100), ``control_hz``, ``physics_dt``,
-    ``settle_time``, ``time_limit`` (s, default 40), reward weights as in
+    :class:`~softsoil_env.params.TerrainParams`; default ``"dry_sand"``), ``load_kn`` (1..20 kN, default 15.6,
+    or a range), ``inflation_kpa`` (default per terrain), ``max_torque`` (default 3000 N m, at most 6000:
+    the rig's drive has no engine to cap its power, and fades out at the LAV's top speed, 27.8 m/s of
+    rim speed), ``track_length`` (m, default 100, at most 10 000), ``control_hz``, ``physics_dt``,
+    ``settle_time``, ``time_limit`` (s, default 40, at most 600), ``wheel_mass`` (72..450 kg) and
+    ``wheel_spin_inertia`` (8..50 kg m^2), reward weights as in
     :class:`~softsoil_env.envs.env.SoftSoilEnv`, the immobilisation test's ``stuck_time`` (s, default
     3), ``stuck_distance`` (m, 0.1), ``stuck_min_time`` (s, 20), ``stuck_depth`` (fraction of
     the radius, 0.9) and ``stuck_penalty`` (default 0: paid once, negated, on the step that ends
@@ -147,26 +187,21 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                  inflation_rate_kpa_s: float = CTIS_RATE_KPA_S, torque_range: tuple[float, float] = (-1.0, 1.0),
                  stuck_time: float = 3.0, stuck_distance: float = 0.1, stuck_min_time: float = 20.0,
                  stuck_depth: float = 0.9, stuck_penalty: float = 0.0, render_mode: str | None = None) -> None:
+        args = dict(locals())
+        del args["self"]
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ParameterError(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
-        lo, hi = value_range("load_kn", load_kn, positive=True)
-        if not (LOAD_KN_RANGE[0] <= lo and hi <= LOAD_KN_RANGE[1]):
-            raise ParameterError(f"load_kn = {load_kn!r}: expected {LOAD_KN_RANGE[0]:g}..{LOAD_KN_RANGE[1]:g} kN "
-                                 "(above, the wheel falls through dry sand under full torque)")
+        n = check_numbers(args, NUMBER_ARGS, NUMBER_NOTES)
+        lo, hi = check_number_or_range("load_kn", load_kn, *LOAD_KN_RANGE, unit="kN", note=LOAD_NOTE)
         check_inflation_kpa(inflation_kpa)
-        if not (isinstance(control_hz, (int, float)) and math.isfinite(control_hz) and control_hz > 0.0):
-            raise ParameterError(f"control_hz = {control_hz!r}: expected a finite rate > 0 Hz")
-        check_physics_dt(physics_dt)
-        check_max_torque(max_torque)
         #: The torques [fraction of max_torque] that the torque action -1 and 1 ask for.
         self.torque_range = check_torque_range(torque_range)
         self._torque_centre, self._torque_half = torque_action_map(self.torque_range)
-        for name, val in (("max_torque", max_torque), ("track_length", track_length), ("time_limit", time_limit),
-                          ("wheel_mass", wheel_mass), ("wheel_spin_inertia", wheel_spin_inertia)):
-            if not (math.isfinite(val) and val > 0.0):
-                raise ParameterError(f"{name} = {val!r}: expected a finite value > 0")
         infl = inflation_settings(inflation_control, "vehicle", inflation_range_kpa, inflation_rate_kpa_s,
                                   inflation_kpa)
+        self.terrain = config.terrain_params(terrain)
+        #: The constructor's arguments, the terrain as its parameters (a copy carries the soil, not a path).
+        self._init_kwargs: dict[str, Any] = {**args, "terrain": self.terrain}
         #: Tire inflation as the second action (``inflation_control=True``): its range [Pa] and rate [Pa/s].
         self.inflation_control = bool(inflation_control)
         self.inflation_range: tuple[float, float] = infl["inflation_range"]
@@ -174,22 +209,24 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self._layout = task.observation_layout(1, _BODY, inflation=self.inflation_control)
         self.render_mode = render_mode
         self._load_range = (config.kn_to_n(lo), config.kn_to_n(hi))
-        self.terrain = config.terrain_params(terrain)
         self.tire = config.load_tire()
+        #: The rig drive's top rim speed [m/s]: the LAV's drive line (``configs/vehicles/lav25.yaml``), whose
+        #: torque fades out over its last 5 %, as on the vehicle.
+        self.top_speed = float(config.load_vehicle().top_speed)
         p_i = self.tire.inflation_for(self.terrain.name) if inflation_kpa is None else config.kpa_to_pa(inflation_kpa)
-        self.params = SimulationParams(physics_dt=physics_dt, control_dt=config.hz_to_period(control_hz),
-                                       settle_time=settle_time)
+        self.params = SimulationParams(physics_dt=n["physics_dt"], control_dt=config.hz_to_period(n["control_hz"]),
+                                       settle_time=n["settle_time"])
         self.tire_row = st.pack_tire(self.tire, p_i, self.params.model)[None, :]
         self._p0 = p_i
-        self.reward_params = RewardParams(slip_threshold=slip_threshold, slip_weight=slip_weight,
-                                          energy_weight=energy_weight, stuck_time=stuck_time,
-                                          stuck_distance=stuck_distance, stuck_min_time=stuck_min_time,
-                                          stuck_depth=stuck_depth, stuck_penalty=stuck_penalty)
-        self.max_torque = float(max_torque)
-        self.time_limit = float(time_limit)
-        self.wheel_mass = float(wheel_mass)
-        self.wheel_spin_inertia = float(wheel_spin_inertia)
-        self.course = Course.uniform(self.terrain, track_length)
+        self.reward_params = RewardParams(slip_threshold=n["slip_threshold"], slip_weight=n["slip_weight"],
+                                          energy_weight=n["energy_weight"], stuck_time=n["stuck_time"],
+                                          stuck_distance=n["stuck_distance"], stuck_min_time=n["stuck_min_time"],
+                                          stuck_depth=n["stuck_depth"], stuck_penalty=n["stuck_penalty"])
+        self.max_torque = n["max_torque"]
+        self.time_limit = n["time_limit"]
+        self.wheel_mass = n["wheel_mass"]
+        self.wheel_spin_inertia = n["wheel_spin_inertia"]
+        self.course = Course.uniform(self.terrain, n["track_length"])
         self.terrain_table = self.course.terrain_table(self.tire.width, self.params.model)
         self._kp = kernel_params(self.params)
         self._scalars = np.zeros(SCALARS)
@@ -198,8 +235,37 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.action_space = spaces.Box(-1.0, 1.0, (2 if self.inflation_control else 1,), np.float32)
         obs_lo, obs_hi = task.observation_bounds(self._layout)
         self.observation_space = spaces.Box(obs_lo, obs_hi, (obs_lo.shape[0],), np.float32)
-        self.metadata = {**self.metadata, "render_fps": round(control_hz)}
+        self.metadata = {**self.metadata, "render_fps": round(n["control_hz"])}
         self._space: pymunk.Space | None = None
+        # What rebuilds the episode in a copy: the generator it began with and its actions since (__getstate__),
+        # at most one per control step of the time limit.
+        self._episode_start: GeneratorSnapshot | None = None
+        self._actions = StepRecord(self.action_space.shape[0],
+                                   math.ceil(self.time_limit / self.params.control_dt - 1e-9))
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What :meth:`__setstate__` needs to rebuild this env in the same state, bit for bit.
+
+        As the vehicle env's (:meth:`softsoil_env.envs.env.SoftSoilEnv.__getstate__`): pymunk does not copy
+        its joints' accumulated impulses, so the state is the constructor's arguments (the terrain as
+        its parameters), the generator the episode began with, the episode's actions (at most one per
+        control step of ``time_limit``) and the generator as it is now; unpickling replays them.
+        """
+        return {"init_kwargs": self._init_kwargs, "np_random": self.np_random, "np_random_seed": self._np_random_seed,
+                "spec": portable_spec(self.spec, self._init_kwargs), "episode_start": self._episode_start,
+                "actions": self._actions.rows()}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild from :meth:`__getstate__`: construct, restart the episode and replay its actions."""
+        self.__init__(**state["init_kwargs"])  # type: ignore[misc]
+        self.spec = state["spec"]
+        if state["episode_start"] is not None:
+            self.np_random = restore(state["episode_start"])
+            self._begin_episode()
+            for a in state["actions"]:
+                self._advance(a)
+        self.np_random = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
 
     def _build(self, load: float) -> None:
         space = pymunk.Space()
@@ -218,7 +284,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.wheel_state[0, WS_RADIUS] = r
         self.wheel_state[0, WS_CELL] = -1.0
         self.wheel_state[0, WS_DIR] = 1.0
-        self._scalars[SC_POWER:] = 0.0  # no engine cap, flags and belly cleared
+        self._scalars[SC_POWER:] = 0.0  # no engine cap, flags and belly cleared (the top speed set below)
         self.out = np.zeros((1, st.OUT_COLUMNS))
         self.extra = np.zeros((1, WHEEL_EXTRA))
         self.force = np.zeros((1, 3))
@@ -240,11 +306,17 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
                                         self._scalars[None], self._time, self.tire_row[None])
         ts = self._task = task.task_state(1, self.reward_params, self.params.control_dt, self._layout, _BODY)
         self.tire_row[0, st.R_INFLATION] = self._p0  # every episode starts at the tire's setting
-        if self.inflation_control:
-            self._scalars[SC_TOP_SPEED] = allowed_speed(self._p0)
+        self._scalars[SC_TOP_SPEED] = min(allowed_speed(self._p0), self.top_speed) if self.inflation_control \
+            else self.top_speed
         ts.static_load[0] = ts.weight[0] = load
         ts.course_end[0] = self.course.end
         ts.radius[0] = self.tire.radius
+
+    @property
+    def bodies(self) -> npt.NDArray[np.float64]:
+        """The carriage's and the wheel's state after the last reset or step (2 rows: x, y, vx, vy, angle,
+        angular velocity, in the course frame; the carriage's angular velocity 0), a copy."""
+        return self._bodies[0].copy()
 
     @property
     def dt(self) -> float:
@@ -299,7 +371,20 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[npt.NDArray[np.float32], dict[str, Any]]:
+        if seed is not None and not (isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_))
+                                     and seed >= 0):
+            raise ParameterError(f"seed = {seed!r}: expected None or an integer >= 0")
+        if options:
+            raise ParameterError(f"reset options = {options!r}: expected none (the rig's load is drawn from load_kn)")
         super().reset(seed=seed)
+        self._begin_episode()
+        return self._task.obs[0].copy(), self._info()
+
+    def _begin_episode(self) -> None:
+        """Start an episode from :attr:`np_random` as it is (and record how, for copies)."""
+        start = snapshot(self.np_random)
+        self._episode_start = None
+        self._actions.clear()
         lo, hi = self._load_range
         load = lo if lo == hi else float(self.np_random.uniform(lo, hi))
         self._build(load)
@@ -307,6 +392,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             self._substep(0.0)
         self._read_bodies()
         if out_of_bounds(self._bodies[0], self.tire.radius):
+            self._space = None
             raise ParameterError(f"load {load / 1e3:.4g} kN on {self.terrain.name!r}: the wheel's settle for "
                                  f"{self.params.settle_time:g} s left physical bounds (its centre "
                                  f"{self._wheel.position.y:.3g} m against the tire radius {self.tire.radius:g} m): "
@@ -315,15 +401,29 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         self.energy = 0.0
         self._read_bodies()
         task.begin(_SLOT, self._task_in, self._task)
-        return self._task.obs[0].copy(), self._info()
+        self._episode_start = start
 
     def step(self, action: npt.ArrayLike) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         if self._space is None:
             raise gym.error.ResetNeeded("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
         n = 2 if self.inflation_control else 1
+        try:
+            a = action_array(action).reshape(-1)
+        except ValueError as err:
+            raise ValueError(f"{err} (action space {self.action_space})") from None
         if a.shape != (n,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action = {action!r}: expected {n} finite value(s) in [-1, 1]")
+        if self._actions.full:
+            raise gym.error.ResetNeeded(f"the episode reached its time limit ({self.time_limit:g} s): call reset()")
+        self._advance(a)
+        terminated = bool(self._task.flags[0].any())
+        truncated = bool(not terminated and self.time >= self.time_limit - 1e-9)
+        return self._task.obs[0].copy(), float(self._task.reward[0]), terminated, truncated, \
+            self._info()
+
+    def _advance(self, a: npt.NDArray[np.float64]) -> None:
+        """One control step with the checked action ``a`` (recorded, for copies)."""
+        self._actions.append(a)
         x = float(np.clip(a[0], -1.0, 1.0))
         torque = (x if self._torque_half == 1.0 and self._torque_centre == 0.0
                   else self._torque_centre + self._torque_half * x) * self.max_torque
@@ -333,15 +433,11 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
             step = self.inflation_rate * self.params.control_dt
             p += min(max(target - p, -step), step)
             self.tire_row[0, st.R_INFLATION] = p
-            self._scalars[SC_TOP_SPEED] = allowed_speed(p)
+            self._scalars[SC_TOP_SPEED] = min(allowed_speed(p), self.top_speed)
         for _ in range(self.params.substeps):
             self._substep(torque)
         self._read_bodies()
         task.step(_SLOT, self._task_in, self._task)
-        terminated = bool(self._task.flags[0].any())
-        truncated = bool(not terminated and self.time >= self.time_limit - 1e-9)
-        return self._task.obs[0].copy(), float(self._task.reward[0]), terminated, truncated, \
-            self._info()
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array":

@@ -26,17 +26,26 @@ from .. import config
 from ..layout import N_AXLES, N_WHEELS
 from ..params import (
     MAX_SOILS,
+    SLIP_PENALTIES,
+    G,
     ModelParams,
     ParameterError,
     Randomisation,
     RewardParams,
     SimulationParams,
     TerrainParams,
+    TireParams,
     TowParams,
     VehicleParams,
+    check_choice,
+    check_flag,
+    check_number,
+    check_number_or_range,
+    check_pair,
+    is_number,
     replace_checked,
-    value_range,
 )
+from ..physics import soil_tire as st
 from ..physics.backend import SimStorage
 from ..physics.simulation import Simulation
 from ..physics.terrain import Course, Segment, Slope
@@ -150,64 +159,225 @@ def model_params(model: str | Mapping[str, Any] | ModelParams | None) -> ModelPa
                          "ModelParams")
 
 
+#: Longest course [m] (``course_length``): its soil memory is 2.2 MB per km per env (three tracks of
+#: 40 cells per metre), so a batch of 32 envs on 10-km courses holds 0.7 GB.
+MAX_COURSE_LENGTH = 10_000.0
+#: Longest episode [s] of simulated time (``time_limit``): what a copy of the env replays is bounded by it
+#: (at most ``time_limit * control_hz`` steps).
+MAX_TIME_LIMIT = 600.0
+#: Longest settling [s] before the first step (``settle_time``): a reset's work is bounded by it.
+MAX_SETTLE_TIME = 10.0
+#: Shortest segment [m] of a mixed course (``segment_length``), and the most segments a course may have:
+#: every segment is a row of the kernel's terrain table, built at each reset.
+MIN_SEGMENT_LENGTH = 1.0
+MAX_SEGMENTS = 2000
+
+#: The soils the env accepts: each Bekker-Wong parameter (SI units, as :class:`TerrainParams` holds it)
+#: within the span of the shipped terrain presets and randomisations (``configs/terrains``,
+#: ``configs/randomisation``), where ``python -m softsoil_env.studies.robustness`` runs them. A terrain argument
+#: and every distribution of a randomisation must lie inside (beyond, e.g. an exponent of 3 or a modulus
+#: over 18 decades, a randomised soil threw the vehicle 1.9 km in one step).
+SOIL_ENVELOPE: dict[str, tuple[float, float, str]] = {
+    "n": (0.1, 1.6, "[-]"),
+    "k_c": (0.0, 200e3, "[N/m^(n+1)]"),
+    "k_phi": (100e3, 10e6, "[N/m^(n+2)]"),
+    "cohesion": (0.0, 100e3, "[Pa]"),
+    "friction_angle": (math.radians(5.0), math.radians(40.0), "[rad]"),
+    "shear_modulus": (0.005, 0.05, "[m]"),
+    "k_0": (0.0, 5e6, "[N/m^3]"),
+    "A_u": (1e7, 1e9, "[N/m^4]"),
+    "unit_weight": (2e3, 25e3, "[N/m^3]"),
+    "slip_sinkage": (0.0, 0.1, "[-]"),
+    "reload_loss": (0.0, 0.35, "[-]"),
+}
+
+
+def check_soil(terrain: TerrainParams, what: str) -> None:
+    """Refuse a terrain outside :data:`SOIL_ENVELOPE` (``what``: how it was given, for the message)."""
+    for name, (lo, hi, unit) in SOIL_ENVELOPE.items():
+        v = getattr(terrain, name)
+        if not lo <= v <= hi:
+            raise ParameterError(f"{what} {terrain.name!r}: {name} = {v:.6g} {unit}: expected {lo:.6g}..{hi:.6g} "
+                                 f"{unit}, the span of the shipped soils where the physics was shown to hold "
+                                 "(python -m softsoil_env.studies.robustness)", field=name)
+
+
+def wheel_capacity(terrain: TerrainParams, tire: TireParams, pressure: float, model: ModelParams) -> float:
+    """The vertical load [N] virgin ``terrain`` carries under a wheel sunk to its axle (centre at the
+    surface), at inflation ``pressure`` [Pa]: the most the soil-tire model lets it carry on its wheels."""
+    out = np.empty(st.OUT_COLUMNS)
+    st.wheel_point(0.0, 0.0, 0.0, 0.0, st.pack_terrain(terrain, tire.width, model), st.pack_tire(tire, pressure, model),
+                   out)
+    return float(out[st.O_LOAD])
+
+
+def _check_carried(spec: EpisodeSpec, gvw_hi_klb: float) -> None:
+    """On a course of several soils every one must carry the heaviest static wheel load at the axle.
+
+    A soil that cannot (snow; heavy clay above about 16 klb) lets the wheels that reach it at speed
+    plunge deeper than a tire radius while the rest of the vehicle is still carried (the runtime guard's
+    bound); on a course of that soil alone the vehicle settles on its belly at the start and the
+    episode ends immobilised, which the env accepts, unless the hull's contact is switched off
+    (``model={"hull_contact": False}``): then nothing carries it and it is refused too.
+    """
+    terrains = [] if spec.randomisation is not None else list(spec.terrains)
+    if spec.randomisation is not None:
+        terrains.append(softest_soil(spec.randomisation))
+    elif len(terrains) < 2 and not spec.mixed and spec.sim.model.hull_contact:
+        return
+    heavy = replace(spec.vehicle, gross_mass=config.klb_to_kg(gvw_hi_klb))
+    load = float(max(heavy.static_spring_forces())) + heavy.wheel_mass * G
+    tire = spec.vehicle.tire
+    design = spec.terrains[0].name
+    fixed = spec.inflation_pressure if spec.inflation_pressure is not None else \
+        tire.inflation_pressure if spec.randomisation is not None else tire.inflation_for(design)
+    pressures = {fixed, *spec.inflation_range} if spec.inflation_mode is not None else {fixed}
+    where = "on a course of several soils" if len(terrains) > 1 or spec.mixed else "without the hull contact"
+    for t in terrains:
+        cap = min(wheel_capacity(t, tire, p, spec.sim.model) for p in pressures)
+        if cap < load:
+            raise ParameterError(
+                f"terrain {t.name!r} {where}: it carries {cap / 1e3:.3g} kN on a wheel sunk to "
+                f"its axle at {_kpa_span(pressures)} kPa, less "
+                f"than the {load / 1e3:.3g} kN static wheel load at {gvw_hi_klb:g} klb: expected soils that carry the "
+                "vehicle (a soil that cannot runs as a course of its own, terrain=..., where the vehicle settles on "
+                "its belly)", field="mixed_terrains")
+
+
+def _kpa_span(pressures: set[float]) -> str:
+    lo, hi = config.pa_to_kpa(min(pressures)), config.pa_to_kpa(max(pressures))
+    return f"{lo:g}" if lo == hi else f"{lo:g}..{hi:g}"
+
+
+def softest_soil(rz: Randomisation) -> TerrainParams:
+    """The softest soil a randomisation can draw: the highest sinkage exponent with the lowest moduli (the
+    corner of its distributions that carries the least load; every other parameter at its low end)."""
+    ends: dict[str, Any] = {k: (d.high if k == "n" else d.low) for k, d in rz.soil}
+    return TerrainParams(name=f"{rz.name}_softest", **ends)
+
+
+#: The deepest ``stuck_depth`` [fraction of the tire radius]: a vehicle whose wheels sink deeper on average
+#: rests on its belly with its wheels hanging below it, past the depth (a tire radius below the original
+#: surface for a wheel centre) where the soil-tire model was shown to hold; the episode ends there.
+MAX_STUCK_DEPTH = 0.9
+#: The 8x8 env's numeric arguments with a fixed range: ``(low, high, unit, low end open)``, the unit that
+#: of the argument's name and of its refusal. The weight (a share of the vehicle preset's own), the ranges
+#: and pairs (``gvw_klb``, ``initial_speed``, ``slope_deg``, ``segment_length``, ``torque_range``,
+#: ``inflation_range_kpa``, ``tow_hitch_m``) and the optional ones (``inflation_kpa``, ``layout_seed``) are
+#: checked beside it (:func:`check_arguments`).
+NUMBER_ARGS: dict[str, tuple[float, float, str, bool]] = {
+    "course_length": (0.0, MAX_COURSE_LENGTH, "m", True),
+    "max_torque": (0.0, MAX_TORQUE, "N m", True),
+    "control_hz": (*CONTROL_HZ_RANGE, "Hz", False),
+    "physics_dt": (*PHYSICS_DT_RANGE, "s", False),
+    "settle_time": (0.0, MAX_SETTLE_TIME, "s", False),
+    "grade_deg": (*GRADE_DEG_RANGE, "deg", False),
+    "time_limit": (0.0, MAX_TIME_LIMIT, "s", True),
+    "soil_scatter": (0.0, 0.5, "(relative)", False),
+    "slip_threshold": (0.0, 1.0, "(slip)", False),
+    "slip_weight": (0.0, 1e3, "", False),
+    "energy_weight": (0.0, 1e3, "1/m", False),
+    "progress_weight": (0.0, 1e3, "1/m", False),
+    "stuck_time": (0.05, 1e3, "s", False),
+    "stuck_distance": (0.0, 1e3, "m", False),
+    "stuck_min_time": (0.0, 1e3, "s", False),
+    "stuck_depth": (0.01, MAX_STUCK_DEPTH, "(fraction of the tire radius)", False),
+    "pitch_limit_deg": (0.01, 180.0, "deg", False),
+    "stuck_penalty": (0.0, 1e4, "", False),
+    "run_up": (-50.0, 1e4, "m", False),
+    "slope_length": (1.0, 1e4, "m", False),
+    "tow_force_kn": (*TOW_FORCE_KN_RANGE, "kN", False),
+    "tow_rate_kn_s_per_m": (*TOW_RATE_KN_RANGE, "kN s/m", False),
+    "inflation_rate_kpa_s": (*CTIS_RATE_RANGE_KPA_S, "kPa/s", False),
+}
+#: Why some of :data:`NUMBER_ARGS` end where they do (added to their refusals).
+NUMBER_NOTES = {
+    "physics_dt": "coarser steps are inaccurate or unstable: python -m softsoil_env.studies.accuracy",
+    "course_length": f"its soil memory is kept in full; at most {MAX_COURSE_LENGTH:g} m per env",
+    "time_limit": f"a copy of the env replays its episode; at most {MAX_TIME_LIMIT:g} s",
+    "stuck_depth": "deeper, the wheels of a vehicle resting on its belly hang below the model's range",
+    "tow_force_kn": "a towed load resists the motion: it cannot be negative",
+    "tow_rate_kn_s_per_m": "a towed load resists the motion: it cannot be negative",
+}
+
+
+def check_numbers(values: Mapping[str, Any], table: Mapping[str, tuple[float, float, str, bool]],
+                  notes: Mapping[str, str] | None = None) -> dict[str, float]:
+    """Each of ``values`` that ``table`` lists, checked (:func:`~softsoil_env.params.check_number`), as floats."""
+    notes = notes or {}
+    out = {}
+    for name, (lo, hi, unit, lo_open) in table.items():
+        if name in values:
+            out[name] = check_number(name, values[name], lo, hi, unit=unit, lo_open=lo_open,
+                                     note=notes.get(name, ""))
+    return out
+
+
 def check_physics_dt(physics_dt: Any) -> None:
     """Refuse a physics step [s] outside :data:`PHYSICS_DT_RANGE` (both envs)."""
-    lo, hi = PHYSICS_DT_RANGE
-    if not (isinstance(physics_dt, (int, float)) and not isinstance(physics_dt, bool)
-            and lo <= physics_dt <= hi):
-        raise ParameterError(f"physics_dt = {physics_dt!r}: expected {lo:g}..{hi:g} s (coarser steps are "
-                             "inaccurate or unstable: python -m softsoil_env.studies.accuracy)")
+    check_number("physics_dt", physics_dt, *PHYSICS_DT_RANGE, unit="s", note=NUMBER_NOTES["physics_dt"])
 
 
-def check_max_torque(max_torque: Any) -> None:
-    """Refuse a torque scale [N m] above :data:`MAX_TORQUE` (both envs)."""
-    if not (isinstance(max_torque, (int, float)) and max_torque <= MAX_TORQUE):
-        raise ParameterError(f"max_torque = {max_torque!r}: expected 0..{MAX_TORQUE:g} N m")
+def check_max_torque(max_torque: Any, limit: float = MAX_TORQUE) -> None:
+    """Refuse a torque scale [N m] not in ``(0, limit]`` (both envs; the 8x8's :data:`MAX_TORQUE` by default)."""
+    check_number("max_torque", max_torque, 0.0, limit, unit="N m", lo_open=True)
 
 
 def check_inflation_kpa(inflation_kpa: Any) -> None:
     """Refuse an inflation pressure [kPa] outside :data:`INFLATION_KPA_RANGE` (``None``: the tire's own)."""
-    lo, hi = INFLATION_KPA_RANGE
-    if inflation_kpa is not None and not (isinstance(inflation_kpa, (int, float)) and lo <= inflation_kpa <= hi):
-        raise ParameterError(f"inflation_kpa = {inflation_kpa!r}: expected None (the tire's setting for the "
-                             f"terrain) or {lo:g}..{hi:g} kPa")
+    if inflation_kpa is not None:
+        check_number("inflation_kpa", inflation_kpa, *INFLATION_KPA_RANGE, unit="kPa",
+                     note="or None: the tire's setting for the terrain")
 
 
-def _check_speed_range(speed_range: tuple[float, float], initial_speed: Any) -> None:
-    if not (-MAX_INITIAL_SPEED <= speed_range[0] and speed_range[1] <= MAX_INITIAL_SPEED):
-        raise ParameterError(f"initial_speed = {initial_speed!r}: expected "
-                             f"-{MAX_INITIAL_SPEED:g}..{MAX_INITIAL_SPEED:g} m/s")
-
-
-def _check_scatter(sigma: Any, what: str = "") -> None:
-    if not (isinstance(sigma, (int, float)) and 0.0 <= sigma <= 0.5):
-        raise ParameterError(f"soil_scatter = {sigma!r}: expected 0..0.5{what}")
-
-
-def _check_door(physics_dt: float, max_torque: float, speed_range: tuple[float, float], initial_speed: Any,
-                segment_length: Any, mixed_terrains: Any) -> None:
-    """The constructor's range checks (each a :class:`ParameterError` naming the value and the range)."""
-    check_physics_dt(physics_dt)
-    check_max_torque(max_torque)
-    _check_speed_range(speed_range, initial_speed)
-    try:
-        seg_lo, seg_hi = (float(v) for v in segment_length)
-    except (TypeError, ValueError):
-        seg_lo = seg_hi = math.nan
-    if not (math.isfinite(seg_lo) and math.isfinite(seg_hi) and 0.0 < seg_lo <= seg_hi):
-        raise ParameterError(f"segment_length = {segment_length!r}: expected a (min, max) pair of lengths in m "
-                             "with 0 < min <= max")
-    if isinstance(mixed_terrains, (str, bytes)):
-        raise ParameterError(f"mixed_terrains = {mixed_terrains!r}: expected a sequence of terrain names, "
-                             f"e.g. [{mixed_terrains!r}], not a string")
-
-
-def _check_weight(gvw_klb: Any, lohi: tuple[float, float], ref: float, vehicle_name: str) -> None:
+def _check_weight(gvw_klb: Any, ref: float, vehicle_name: str) -> tuple[float, float]:
     lo_klb, hi_klb = GVW_SHARE_RANGE[0] * ref, GVW_SHARE_RANGE[1] * ref
-    if not (lo_klb - 1e-9 <= lohi[0] and lohi[1] <= hi_klb + 1e-9):
-        raise ParameterError(f"gvw_klb = {gvw_klb!r}: expected weights {lo_klb:.4g}..{hi_klb:.4g} klb for vehicle "
-                             f"{vehicle_name!r} ({GVW_SHARE_RANGE[0]:g}..{GVW_SHARE_RANGE[1]:g} of its "
-                             f"{ref:.4g} klb: the range the robustness script runs at its extremes)")
+    return check_number_or_range(
+        "gvw_klb", gvw_klb, lo_klb - 1e-9, hi_klb + 1e-9, unit="klb",
+        note=f"for vehicle {vehicle_name!r}: {GVW_SHARE_RANGE[0]:g}..{GVW_SHARE_RANGE[1]:g} of its {ref:.4g} klb, the "
+             "range the robustness script runs at its extremes")
+
+
+def _check_speed(initial_speed: Any) -> tuple[float, float]:
+    return check_number_or_range("initial_speed", initial_speed, -MAX_INITIAL_SPEED, MAX_INITIAL_SPEED, unit="m/s")
+
+
+def _check_scatter(sigma: Any, name: str = "soil_scatter") -> float:
+    return check_number(name, sigma, 0.0, 0.5, unit="(relative)")
+
+
+def check_reset_options(options: Any) -> dict[str, Any]:
+    """``reset(options=...)`` checked: ``None`` or a mapping of :data:`RESET_OPTIONS` (values checked at the draw).
+
+    Raises:
+        ParameterError: not a mapping, or an unknown key (the accepted ones named).
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise ParameterError(f"reset options = {options!r}: expected None or a mapping of any of "
+                             f"{list(RESET_OPTIONS)}")
+    unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+    if unknown:
+        raise ParameterError(f"reset options {unknown}: expected any of {list(RESET_OPTIONS)}")
+    return dict(options)
+
+
+def _check_terrains(mixed_terrains: Any) -> None:
+    if mixed_terrains is not None and (isinstance(mixed_terrains, (str, bytes, Mapping))
+                                       or not isinstance(mixed_terrains, Sequence)):
+        raise ParameterError(f"mixed_terrains = {mixed_terrains!r}: expected None or a sequence of terrains (preset "
+                             f"names, .yaml paths, mappings or TerrainParams), e.g. ['dry_sand', 'lean_clay']")
+
+
+def _check_segments(segment_length: Any, course_length: float, mixed: bool) -> tuple[float, float]:
+    lo, hi = check_pair("segment_length", segment_length, MIN_SEGMENT_LENGTH, MAX_COURSE_LENGTH, unit="m",
+                        note="of a mixed course's segments")
+    if mixed and course_length / lo + 1.0 > MAX_SEGMENTS:
+        raise ParameterError(f"segment_length = {segment_length!r} with course_length = {course_length:g} m: expected "
+                             f"at most {MAX_SEGMENTS} segments (course_length / min + 1); give longer segments or a "
+                             "shorter course")
+    return lo, hi
 
 
 @dataclass(frozen=True)
@@ -333,15 +503,30 @@ class EpisodeSpec:
             return tuple(f"random_{i}" for i in range(MAX_SOILS))
         return tuple(t.name for t in self.terrains)
 
-    def check_weight(self, gvw_klb: Any, lohi: tuple[float, float]) -> None:
-        """Refuse a weight range [klb] outside the vehicle's valid range (:data:`GVW_SHARE_RANGE`)."""
-        _check_weight(gvw_klb, lohi, self.reference_weight_klb, self.vehicle_name)
+    def check_options(self, options: Any) -> dict[str, Any]:
+        """``reset(options=...)`` checked in full (:data:`RESET_OPTIONS`, each value in its range), before
+        anything of the env is touched; returns them as ``{key: value}``.
+
+        Raises:
+            ParameterError: not a mapping, an unknown key, or a value outside its range (named).
+        """
+        opts = check_reset_options(options)
+        if "gvw_klb" in opts:
+            _check_weight(opts["gvw_klb"], self.reference_weight_klb, self.vehicle_name)
+        if "initial_speed" in opts:
+            _check_speed(opts["initial_speed"])
+        if "soil_scatter" in opts:
+            if self.randomisation is not None:
+                raise ParameterError(f"reset option soil_scatter = {opts['soil_scatter']!r}: expected none with a "
+                                     f"randomisation ({self.randomisation.name!r} draws the soils whole)")
+            _check_scatter(opts["soil_scatter"])
+        return opts
 
     def draw(self, rng: np.random.Generator, options: Mapping[str, Any] | None = None) -> EpisodeDraw:
         """One episode from ``rng``: weight, initial speed, soil scatter, course (in that order of draws).
 
         ``options``: this episode's ``gvw_klb``, ``initial_speed`` or ``soil_scatter``
-        instead of the spec's (:data:`RESET_OPTIONS`).
+        instead of the spec's (:data:`RESET_OPTIONS`, checked by :meth:`check_options`).
 
         With a :attr:`randomisation`: weight, initial speed, then the soils
         (:meth:`Randomisation.draw_soils <softsoil_env.params.Randomisation.draw_soils>`: their
@@ -349,22 +534,15 @@ class EpisodeSpec:
         <softsoil_env.physics.terrain.Course.random_mixed>`) and the grade of a slope over the whole
         course; no soil scatter (``soil_scatter`` is refused as a reset option).
         """
-        opts = dict(options or {})
-        unknown = sorted(set(opts) - set(RESET_OPTIONS))
-        if unknown:
-            raise ParameterError(f"reset options {unknown}: expected any of {list(RESET_OPTIONS)}")
-        gvw_range = value_range("gvw_klb", opts.get("gvw_klb", self.gvw_klb), True)
-        speed_range = value_range("initial_speed", opts.get("initial_speed", self.initial_speed), False)
-        if "gvw_klb" in opts:
-            self.check_weight(opts["gvw_klb"], gvw_range)
-        if "initial_speed" in opts:
-            _check_speed_range(speed_range, opts["initial_speed"])
+        opts = self.check_options(options)
+        gvw_range = _check_weight(opts["gvw_klb"], self.reference_weight_klb, self.vehicle_name) \
+            if "gvw_klb" in opts else self.gvw_klb
+        speed_range = _check_speed(opts["initial_speed"]) if "initial_speed" in opts else self.initial_speed
         gvw = _uniform(rng, gvw_range)
         v0 = _uniform(rng, speed_range)
         if self.randomisation is not None:
             return self._draw_randomised(rng, gvw, v0, opts)
         sigma = opts.get("soil_scatter", self.soil_scatter)
-        _check_scatter(sigma)
         terrains = [_scatter(rng, t, float(sigma)) for t in self.terrains]
         if self.mixed:
             layout_rng = rng if self.layout_seed is None else np.random.default_rng(self.layout_seed)
@@ -387,9 +565,6 @@ class EpisodeSpec:
         """The rest of :meth:`draw` with a randomisation: soils, layout, grade (in that order of draws)."""
         rz = self.randomisation
         assert rz is not None
-        if "soil_scatter" in opts:
-            raise ParameterError(f"reset option soil_scatter = {opts['soil_scatter']!r}: expected none with a "
-                                 f"randomisation ({rz.name!r} draws the soils whole)")
         soils = rz.draw_soils(rng)
         course = Course.random_mixed(rng, soils, self.course_length, rz.segment_length)
         grade = _uniform(rng, rz.grade)
@@ -440,41 +615,31 @@ def _scatter(rng: np.random.Generator, t: TerrainParams, sigma: float) -> Terrai
 
 
 def _slope_range(slope_deg: Any, run_up: Any, slope_length: Any) -> tuple[float, float] | None:
-    """The slope's grade range [rad] from ``slope_deg`` (a grade or a (low, high) range [deg]), checked."""
+    """The slope's grade range [rad] from ``slope_deg`` (a grade or a (low, high) range [deg]), checked
+    (``run_up`` and ``slope_length`` [m] checked by :func:`check_numbers` already)."""
     if slope_deg is None:
         return None
-    lo, hi = value_range("slope_deg", slope_deg, positive=False)
-    s_lo, s_hi = SLOPE_DEG_RANGE
-    if not (s_lo <= lo and hi <= s_hi):
-        raise ParameterError(f"slope_deg = {slope_deg!r}: expected grades {s_lo:g}..{s_hi:g} deg")
-    for name, val, low in (("run_up", run_up, -50.0), ("slope_length", slope_length, 1.0)):
-        if not (isinstance(val, (int, float)) and not isinstance(val, bool) and math.isfinite(val)
-                and low <= val <= 1e4):
-            raise ParameterError(f"{name} = {val!r}: expected {low:g}..1e4 m")
+    lo, hi = check_number_or_range("slope_deg", slope_deg, *SLOPE_DEG_RANGE, unit="deg", note="or None: level")
     if run_up + slope_length <= 1.0:
         raise ParameterError(f"run_up = {run_up!r} m and slope_length = {slope_length!r} m: expected the crest "
                              "(run_up + slope_length) more than 1 m ahead of the start")
     return config.deg_to_rad(lo), config.deg_to_rad(hi)
 
 
-def _tow(force_kn: Any, rate: Any, hitch_m: Any = (0.0, 0.0)) -> TowParams:
-    """The towed load from the env's ``tow_force_kn`` [kN], ``tow_rate_kn_s_per_m`` [kN s/m] and
-    ``tow_hitch_m`` (behind and below the hull's CG [m]), checked."""
-    for name, val, (lo, hi), unit in (("tow_force_kn", force_kn, TOW_FORCE_KN_RANGE, "kN"),
-                                      ("tow_rate_kn_s_per_m", rate, TOW_RATE_KN_RANGE, "kN s/m")):
-        if not (isinstance(val, (int, float)) and not isinstance(val, bool) and lo <= val <= hi):
-            raise ParameterError(f"{name} = {val!r}: expected {lo:g}..{hi:g} {unit} (a towed load resists the "
-                                 "motion: it cannot be negative)")
+def _tow(force_kn: float, rate: float, hitch_m: Any = (0.0, 0.0)) -> TowParams:
+    """The towed load from the env's ``tow_force_kn`` [kN], ``tow_rate_kn_s_per_m`` [kN s/m] (both checked by
+    :func:`check_numbers` already) and ``tow_hitch_m`` (behind and below the hull's CG [m]), checked."""
     (b_lo, b_hi), (d_lo, d_hi) = TOW_HITCH_RANGE_M
     try:
         behind, below = hitch_m
-        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (behind, below)) \
-            and b_lo <= behind <= b_hi and d_lo <= below <= d_hi
     except (TypeError, ValueError):
-        ok = False
+        behind = below = None
+    ok = isinstance(hitch_m, (tuple, list, np.ndarray)) and all(is_number(v) for v in (behind, below)) \
+        and b_lo <= behind <= b_hi and d_lo <= below <= d_hi
     if not ok:
         raise ParameterError(f"tow_hitch_m = {hitch_m!r}: expected a (behind, below) pair of distances from the "
-                             f"hull's CG with {b_lo:g} <= behind <= {b_hi:g} m and {d_lo:g} <= below <= {d_hi:g} m")
+                             f"hull's CG with {b_lo:g} <= behind <= {b_hi:g} m and {d_lo:g} <= below <= {d_hi:g} m",
+                             field="tow_hitch_m")
     return TowParams(force=config.kn_to_n(force_kn), rate=config.kn_to_n(rate), hitch_behind=float(behind),
                      hitch_below=float(below))
 
@@ -486,16 +651,8 @@ def check_torque_range(torque_range: Any) -> tuple[float, float]:
     Raises:
         ParameterError: not such a pair (naming the value).
     """
-    try:
-        lo, hi = (float(v) for v in torque_range)
-        ok = not any(isinstance(v, bool) for v in torque_range)
-    except (TypeError, ValueError):
-        lo = hi = math.nan
-        ok = False
-    if not (ok and math.isfinite(lo) and math.isfinite(hi) and -1.0 <= lo < hi <= 1.0):
-        raise ParameterError(f"torque_range = {torque_range!r}: expected a (low, high) pair of torque fractions "
-                             "with -1 <= low < high <= 1 (of max_torque; (0, 1) drives only)")
-    return lo, hi
+    return check_pair("torque_range", torque_range, -1.0, 1.0, unit="(torque fractions)", strict=True,
+                      what="(low, high)", note="of max_torque; (0, 1) drives only")
 
 
 def torque_action_map(torque_range: tuple[float, float]) -> tuple[float, float]:
@@ -508,21 +665,11 @@ def torque_action_map(torque_range: tuple[float, float]) -> tuple[float, float]:
 def inflation_settings(control: Any, mode: Any, range_kpa: Any, rate: Any, fixed_kpa: Any) -> dict[str, Any]:
     """The inflation-control fields of a spec (``inflation_mode``, ``inflation_range`` [Pa],
     ``inflation_rate`` [Pa/s]) from an env's arguments, checked; ``fixed_kpa``: the starting pressure."""
-    if not isinstance(control, bool):
-        raise ParameterError(f"inflation_control = {control!r}: expected True or False")
-    if mode not in INFLATION_MODES:
-        raise ParameterError(f"inflation_mode = {mode!r}: expected one of {sorted(INFLATION_MODES)}")
-    try:
-        lo, hi = (float(v) for v in range_kpa)
-    except (TypeError, ValueError):
-        lo = hi = math.nan
-    a_lo, a_hi = INFLATION_KPA_RANGE
-    if not (math.isfinite(lo) and math.isfinite(hi) and a_lo <= lo < hi <= a_hi):
-        raise ParameterError(f"inflation_range_kpa = {range_kpa!r}: expected a (min, max) pair of pressures with "
-                             f"{a_lo:g} <= min < max <= {a_hi:g} kPa")
-    r_lo, r_hi = CTIS_RATE_RANGE_KPA_S
-    if not (isinstance(rate, (int, float)) and not isinstance(rate, bool) and r_lo <= rate <= r_hi):
-        raise ParameterError(f"inflation_rate_kpa_s = {rate!r}: expected {r_lo:g}..{r_hi:g} kPa/s")
+    control = check_flag("inflation_control", control)
+    mode = check_choice("inflation_mode", mode, INFLATION_MODES)
+    lo, hi = check_pair("inflation_range_kpa", range_kpa, *INFLATION_KPA_RANGE, unit="kPa", strict=True)
+    rate = check_number("inflation_rate_kpa_s", rate, *CTIS_RATE_RANGE_KPA_S, unit="kPa/s")
+    check_inflation_kpa(fixed_kpa)
     if control and fixed_kpa is not None and not (lo <= fixed_kpa <= hi):
         raise ParameterError(f"inflation_kpa = {fixed_kpa!r}: expected the starting pressure inside "
                              f"inflation_range_kpa = {range_kpa!r}")
@@ -549,7 +696,7 @@ def inflation_target(action: Any, pressure_range: tuple[float, float]) -> Any:
 
 def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[TerrainArg] | None = None,
               segment_length: tuple[float, float] = (15.0, 40.0), course_length: float | None = None,
-              gvw_klb: float | tuple[float, float] = 28.0, vehicle: str = "lav25",
+              gvw_klb: float | tuple[float, float] = 28.0, vehicle: str | VehicleParams = "lav25",
               inflation_kpa: float | None = None, max_torque: float = 3000.0, action_mode: str = "per_wheel",
               control_hz: float = 20.0, physics_dt: float = 0.005, settle_time: float = 0.25,
               grade_deg: float = 0.0, time_limit: float = 40.0, soil_scatter: float = 0.05,
@@ -593,109 +740,159 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
     Raises:
         ParameterError: a value outside its documented range, naming the value and the range.
     """
-    if action_mode not in ACTION_MODES:
-        raise ParameterError(f"action_mode = {action_mode!r}: expected one of {sorted(ACTION_MODES)}")
+    args = {k: v for k, v in locals().items() if not (k == "course_length" and v is None)}
+    n = check_numbers(args, NUMBER_ARGS, NUMBER_NOTES)  # every plain number, in its own unit
+    check_choice("action_mode", action_mode, ACTION_MODES)
+    _check_terrains(mixed_terrains)
+    if not isinstance(vehicle, (str, Path, VehicleParams)):
+        raise ParameterError(f"vehicle = {vehicle!r}: expected a preset name {config.list_presets('vehicles')}, a "
+                             "path to a .yaml file or a VehicleParams")
     fixed = None if course is None else _fixed_course(course)
     if fixed is not None and randomisation is not None:
         raise ParameterError(f"course with randomisation = {str(randomisation)!r}: expected one of the two (the "
                              "randomisation draws the soils and their layout; a course fixes them)")
-    slope = _slope_range(slope_deg, run_up, slope_length)
-    if course_length is None and fixed is not None:  # a fixed course ends after its last segment
-        course_length = sum(fixed[1])
-    elif course_length is None:  # a slope course ends at its crest
-        course_length = 1000.0 if slope is None else float(run_up) + float(slope_length)
-    tow = _tow(tow_force_kn, tow_rate_kn_s_per_m, tow_hitch_m)
-    if layout_seed is not None and not (isinstance(layout_seed, (int, np.integer)) and not isinstance(layout_seed, bool)
-                                        and 0 <= layout_seed < 2**63):
-        raise ParameterError(f"layout_seed = {layout_seed!r}: expected None or an integer >= 0")
-    check_inflation_kpa(inflation_kpa)
-    t_range = check_torque_range(torque_range)
+    slope = _slope_range(slope_deg, n["run_up"], n["slope_length"])
+    if course_length is None:  # a fixed course ends after its last segment, a slope course at its crest
+        course_length = sum(fixed[1]) if fixed is not None else \
+            1000.0 if slope is None else n["run_up"] + n["slope_length"]
+        n["course_length"] = check_number("course_length", course_length, 0.0, MAX_COURSE_LENGTH, unit="m",
+                                          lo_open=True, note=NUMBER_NOTES["course_length"])
+    tow = _tow(n["tow_force_kn"], n["tow_rate_kn_s_per_m"], tow_hitch_m)
+    if layout_seed is not None:
+        check_number("layout_seed", layout_seed, 0, 2.0**63, hi_open=True, integer=True, note="or None")
+        if mixed_terrains is None:
+            raise ParameterError(f"layout_seed = {layout_seed!r}: expected only with mixed_terrains (a uniform course "
+                                 "has one layout)")
     infl = inflation_settings(inflation_control, inflation_mode, inflation_range_kpa, inflation_rate_kpa_s,
                               inflation_kpa)
-    if layout_seed is not None and mixed_terrains is None:
-        raise ParameterError(f"layout_seed = {layout_seed!r}: expected only with mixed_terrains (a uniform course "
-                             "has one layout)")
-    for name, val, lo in (("max_torque", max_torque, 0.0), ("control_hz", control_hz, 0.0),
-                          ("time_limit", time_limit, 0.0), ("course_length", course_length, 0.0)):
-        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > lo):
-            raise ParameterError(f"{name} = {val!r}: expected a finite value > {lo:g}")
-    _check_scatter(soil_scatter, " (relative)")
-    gvw_range = value_range("gvw_klb", gvw_klb, positive=True)
-    speed_range = value_range("initial_speed", initial_speed, positive=False)
-    _check_door(physics_dt, max_torque, speed_range, initial_speed, segment_length, mixed_terrains)
-    fixed_course = None
-    if fixed is not None:
-        terrains, lengths, ids = fixed
-        total = sum(lengths)
-        if course_length < total - 1e-9:
-            raise ParameterError(f"course_length = {course_length!r} m: expected at least the course's total, "
-                                 f"{total:g} m (the sum of its segments' lengths; a longer course_length extends "
-                                 "the last segment)")
-        ends = [float(e) for e in np.cumsum(lengths)]
-        ends[-1] = float(course_length)
-        fixed_course = tuple(zip(ids, ends))
-    elif mixed_terrains is not None:
-        if len(mixed_terrains) < 1:
-            raise ParameterError("mixed_terrains: expected at least one terrain name")
-        terrains = tuple(config.terrain_params(t, f"mixed_terrains[{i}]") for i, t in enumerate(mixed_terrains))
-    else:
-        terrains = (config.terrain_params(terrain),)
-    preset = config.load_vehicle(vehicle)  # its own weight: the mass range to check against
-    _check_weight(gvw_klb, gvw_range, preset.gross_weight_klb, vehicle)
-    g_lo, g_hi = GRADE_DEG_RANGE
-    if not (isinstance(grade_deg, (int, float)) and g_lo <= grade_deg <= g_hi):
-        raise ParameterError(f"grade_deg = {grade_deg!r}: expected {g_lo:g}..{g_hi:g} deg")
+    speed_range = _check_speed(initial_speed)
+    seg_range = _check_segments(segment_length, n["course_length"], mixed_terrains is not None and fixed is None)
+    terrains, fixed_course = _course_terrains(terrain, mixed_terrains, fixed, n["course_length"])
+    # its own weight: the mass range to check against
+    preset = vehicle if isinstance(vehicle, VehicleParams) else config.load_vehicle(vehicle)
+    vehicle_name = preset.name if isinstance(vehicle, VehicleParams) else str(vehicle)
+    gvw_range = _check_weight(gvw_klb, preset.gross_weight_klb, vehicle_name)
     if slope is not None and grade_deg != 0.0:
         raise ParameterError(f"grade_deg = {grade_deg!r} with slope_deg = {slope_deg!r}: expected one of the two (a "
                              "slope on a graded course is not modelled: its gravity assumes a level base)")
-    c_lo, c_hi = CONTROL_HZ_RANGE
-    if not (isinstance(control_hz, (int, float)) and c_lo <= control_hz <= c_hi):
-        raise ParameterError(f"control_hz = {control_hz!r}: expected {c_lo:g}..{c_hi:g} Hz")
-    try:
-        sim = SimulationParams(physics_dt=physics_dt, control_dt=config.hz_to_period(control_hz),
-                               settle_time=settle_time, grade=config.deg_to_rad(grade_deg),
-                               model=model_params(model))
-    except ParameterError as err:
-        if err.field == "control_dt":
-            raise ParameterError(f"control_hz = {control_hz!r} with physics_dt = {physics_dt!r} s: expected a "
-                                 f"control period of a whole number of physics steps, 1e-5..10 s ({err})",
-                                 field="control_hz") from None
-        raise
-    reward = RewardParams(progress_weight=progress_weight, slip_threshold=slip_threshold,
-                          slip_weight=slip_weight, slip_penalty=slip_penalty, energy_weight=energy_weight,
-                          stuck_time=stuck_time, stuck_distance=stuck_distance,
-                          stuck_min_time=stuck_min_time, stuck_depth=stuck_depth,
-                          pitch_limit=config.deg_to_rad(pitch_limit_deg), stuck_penalty=stuck_penalty)
     spec = EpisodeSpec(
-        terrains=terrains, mixed=mixed_terrains is not None and fixed is None, segment_length=segment_length,
-        course_length=float(course_length), vehicle=preset, vehicle_name=vehicle,
+        terrains=terrains, mixed=mixed_terrains is not None and fixed is None, segment_length=seg_range,
+        course_length=n["course_length"], vehicle=preset, vehicle_name=vehicle_name,
         reference_weight_klb=preset.gross_weight_klb, gvw_klb=gvw_range, initial_speed=speed_range,
-        soil_scatter=float(soil_scatter),
+        soil_scatter=n["soil_scatter"],
         inflation_pressure=None if inflation_kpa is None else config.kpa_to_pa(inflation_kpa),
-        sim=sim, reward=reward, action_mode=action_mode, max_torque=float(max_torque),
-        time_limit=float(time_limit), slope=slope, run_up=float(run_up) if slope else 0.0,
-        slope_length=float(slope_length) if slope else 0.0, tow=tow,
+        sim=_simulation(n, control_hz, physics_dt, model), reward=_reward(n, slip_penalty),
+        action_mode=action_mode, max_torque=n["max_torque"],
+        time_limit=n["time_limit"], slope=slope, run_up=n["run_up"] if slope else 0.0,
+        slope_length=n["slope_length"] if slope else 0.0, tow=tow,
         layout_seed=None if layout_seed is None or fixed is not None else int(layout_seed),
-        fixed_course=fixed_course, torque_range=t_range, **infl)
+        fixed_course=fixed_course, torque_range=check_torque_range(torque_range), **infl)
     if slope is not None and spec.run_up + spec.slope_length > spec.course_length + 1e-9:
         raise ParameterError(f"course_length = {course_length!r} m: expected at least run_up + slope_length = "
                              f"{spec.run_up + spec.slope_length:g} m (the crest on the course)"
                              + (" (the course's segments set it; give a course_length)" if fixed else ""))
     if randomisation is not None:
         rz = _randomisation(randomisation, mixed_terrains, layout_seed, slope_deg, grade_deg)
-        _check_weight(rz.gvw_klb, rz.gvw_klb, preset.gross_weight_klb, vehicle)
-        gvw_range = rz.gvw_klb
+        gvw_range = _check_weight(rz.gvw_klb, preset.gross_weight_klb, vehicle_name)
         spec = replace(spec, randomisation=rz, gvw_klb=rz.gvw_klb, mixed=True, segment_length=rz.segment_length)
-    if spec.inflation_mode is not None and spec.inflation_pressure is None:  # the starting pressure in range
-        tire = preset.tire
-        p0 = tire.inflation_pressure if spec.randomisation is not None else tire.inflation_for(terrains[0].name)
-        lo, hi = spec.inflation_range
-        if not lo <= p0 <= hi:
-            raise ParameterError(f"inflation_range_kpa = {inflation_range_kpa!r}: expected it to hold the tire's "
-                                 f"starting pressure, {config.pa_to_kpa(p0):g} kPa on {terrains[0].name!r} (or give "
-                                 "inflation_kpa inside it)")
+        _check_segments(rz.segment_length, spec.course_length, True)
+    _check_start_pressure(spec, inflation_range_kpa)
+    _check_carried(spec, gvw_range[1])
     # The template vehicle at the range's low weight (as gvw_klb), so that no episode uses the preset's mass.
     return replace(spec, vehicle=replace(preset, gross_mass=config.klb_to_kg(gvw_range[0])))
+
+
+def portable_arguments(kwargs: Mapping[str, Any], spec: EpisodeSpec) -> dict[str, Any]:
+    """``kwargs`` (of :func:`make_spec`, which made ``spec``) with every argument read from a file replaced by
+    what was read: the terrains as :class:`TerrainParams`, the randomisation as a :class:`Randomisation`, the
+    vehicle as its :class:`VehicleParams` (its preset weight). An env built from them needs none of the files
+    (what a pickle of the env carries: editing or deleting a file does not change the copy)."""
+    out = dict(kwargs)
+    if spec.randomisation is not None:
+        out["randomisation"] = spec.randomisation
+    elif out.get("course") is not None and spec.fixed_course is not None:
+        out["course"] = [(spec.terrains[k], length) for (k, _), (_, length) in zip(spec.fixed_course, out["course"])]
+    elif out.get("mixed_terrains") is not None:
+        out["mixed_terrains"] = list(spec.terrains)
+    else:
+        out["terrain"] = spec.terrains[0]
+    out["vehicle"] = replace(spec.vehicle, gross_mass=config.klb_to_kg(spec.reference_weight_klb))
+    return out
+
+
+def portable_spec(env_spec: Any, portable: Mapping[str, Any]) -> Any:
+    """A Gymnasium ``EnvSpec`` whose keyword arguments read from files are replaced by ``portable``'s
+    (:func:`portable_arguments`); ``None`` as it is."""
+    if env_spec is None or not hasattr(env_spec, "kwargs"):
+        return env_spec
+    kwargs = {k: portable[k] if k in portable else v for k, v in env_spec.kwargs.items()}
+    return replace(env_spec, kwargs=kwargs)
+
+
+def _course_terrains(terrain: Any, mixed_terrains: Any, fixed: Any, course_length: float
+                     ) -> tuple[tuple[TerrainParams, ...], tuple[tuple[int, float], ...] | None]:
+    """The spec's terrains and, for a fixed course, its segments' terrain ids and ends [m]."""
+    if fixed is not None:
+        terrains, lengths, ids = fixed
+        total = sum(lengths)
+        if course_length < total - 1e-9:
+            raise ParameterError(f"course_length = {course_length:g} m: expected at least the course's total, "
+                                 f"{total:g} m (the sum of its segments' lengths; a longer course_length extends "
+                                 "the last segment)")
+        ends = [float(e) for e in np.cumsum(lengths)]
+        ends[-1] = float(course_length)
+        for i, t in enumerate(terrains):
+            check_soil(t, f"course terrain {i}")
+        return terrains, tuple(zip(ids, ends))
+    if mixed_terrains is not None:
+        if len(mixed_terrains) < 1:
+            raise ParameterError("mixed_terrains: expected at least one terrain name")
+        out = tuple(config.terrain_params(t, f"mixed_terrains[{i}]") for i, t in enumerate(mixed_terrains))
+        for i, t in enumerate(out):
+            check_soil(t, f"mixed_terrains[{i}]")
+        return out, None
+    one = config.terrain_params(terrain)
+    check_soil(one, "terrain")
+    return (one,), None
+
+
+def _simulation(n: Mapping[str, float], control_hz: Any, physics_dt: Any, model: Any) -> SimulationParams:
+    """The spec's :class:`SimulationParams` from the checked numbers ``n``."""
+    try:
+        return SimulationParams(physics_dt=n["physics_dt"], control_dt=config.hz_to_period(n["control_hz"]),
+                                settle_time=n["settle_time"], grade=config.deg_to_rad(n["grade_deg"]),
+                                model=model_params(model))
+    except ParameterError as err:
+        if err.field == "control_dt":
+            raise ParameterError(f"control_hz = {control_hz!r} with physics_dt = {physics_dt!r} s: expected a "
+                                 f"control period of a whole number of physics steps ({err})",
+                                 field="control_hz") from None
+        raise
+
+
+def _reward(n: Mapping[str, float], slip_penalty: Any) -> RewardParams:
+    """The spec's :class:`RewardParams` from the checked numbers ``n``."""
+    return RewardParams(progress_weight=n["progress_weight"], slip_threshold=n["slip_threshold"],
+                        slip_weight=n["slip_weight"], slip_penalty=check_choice("slip_penalty", slip_penalty,
+                                                                                SLIP_PENALTIES),
+                        energy_weight=n["energy_weight"], stuck_time=n["stuck_time"],
+                        stuck_distance=n["stuck_distance"], stuck_min_time=n["stuck_min_time"],
+                        stuck_depth=n["stuck_depth"], pitch_limit=config.deg_to_rad(n["pitch_limit_deg"]),
+                        stuck_penalty=n["stuck_penalty"])
+
+
+def _check_start_pressure(spec: EpisodeSpec, inflation_range_kpa: Any) -> None:
+    """With inflation control and no ``inflation_kpa``: the tire's starting pressure inside the range."""
+    if spec.inflation_mode is None or spec.inflation_pressure is not None:
+        return
+    tire = spec.vehicle.tire
+    name = spec.terrains[0].name
+    p0 = tire.inflation_pressure if spec.randomisation is not None else tire.inflation_for(name)
+    lo, hi = spec.inflation_range
+    if not lo <= p0 <= hi:
+        raise ParameterError(f"inflation_range_kpa = {inflation_range_kpa!r}: expected it to hold the tire's "
+                             f"starting pressure, {config.pa_to_kpa(p0):g} kPa on {name!r} (or give "
+                             "inflation_kpa inside it)")
 
 
 def _fixed_course(course: Any) -> tuple[tuple[TerrainParams, ...], list[float], list[int]]:
@@ -711,9 +908,7 @@ def _fixed_course(course: Any) -> tuple[tuple[TerrainParams, ...], list[float], 
         if isinstance(item, (str, bytes)) or not isinstance(item, Sequence) or len(item) != 2:
             raise ParameterError(f"course[{i}] = {item!r}: {expected}")
         t, length = item
-        if not (isinstance(length, (int, float, np.integer, np.floating)) and not isinstance(length, bool)
-                and math.isfinite(length) and length > 0.0):
-            raise ParameterError(f"course[{i}] length = {length!r}: expected a finite length > 0 m")
+        check_number(f"course[{i}] length", length, 0.0, MAX_COURSE_LENGTH, unit="m", lo_open=True)
         ter = config.terrain_params(t, f"course[{i}] terrain")
         k = next((j for j, u in enumerate(terrains) if u.name == ter.name), len(terrains))
         if k == len(terrains):
@@ -738,6 +933,14 @@ def _randomisation(randomisation: Any, mixed_terrains: Any, layout_seed: Any, sl
             raise ParameterError(f"{name} = {val!r} with randomisation = {str(randomisation)!r}: expected "
                                  f"{unset!r} (the randomisation draws the soils, their layout and the grade)")
     rz = config.load_randomisation(randomisation)
+    for key, d in rz.soil:
+        e_lo, e_hi, unit = SOIL_ENVELOPE[key]
+        if not e_lo <= d.low <= d.high <= e_hi:
+            raise ParameterError(f"randomisation {rz.name!r}: {key} = {d.dist} {d.low:.6g}..{d.high:.6g} {unit}: "
+                                 f"expected a range within {e_lo:.6g}..{e_hi:.6g} {unit}, the span of the shipped "
+                                 "soils where the physics was shown to hold "
+                                 "(python -m softsoil_env.studies.robustness)",
+                                 field=key)
     lo, hi = (config.rad_to_deg(g) for g in rz.grade)
     g_lo, g_hi = SLOPE_DEG_RANGE
     if not (g_lo - 1e-9 <= lo and hi <= g_hi + 1e-9):

@@ -11,7 +11,8 @@ given the same actions, including its later episodes (reset without a seed).
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -21,14 +22,28 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..layout import N_AXLES, N_WHEELS
 from ..params import ParameterError
 from ..physics.simulation import Simulation
 from . import task
-from .batch import EpisodeBatch
-from .spec import GeneratorSnapshot, make_spec, restore, snapshot
+from .batch import EpisodeBatch, StepRecord
+from .spec import (
+    RESET_OPTIONS,
+    GeneratorSnapshot,
+    make_spec,
+    portable_arguments,
+    portable_spec,
+    restore,
+    snapshot,
+)
 
 ObsArray = npt.NDArray[np.float32]
 
+
+
+def _seed_ok(seed: Any) -> bool:
+    """Whether ``seed`` is a seed Gymnasium takes: an integer >= 0 (numpy integers too; not a bool)."""
+    return bool(isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)) and seed >= 0)
 
 class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
     """``num_envs`` episodes of :class:`~softsoil_env.envs.env.SoftSoilEnv`'s spec, advanced together.
@@ -84,6 +99,8 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             raise ParameterError(f"threads = {threads!r}: expected None or an integer >= 1")
         #: What every sub-env's episodes are drawn from (:func:`~softsoil_env.envs.spec.make_spec`).
         self.episode_spec = make_spec(**kwargs)
+        # The arguments as a copy rebuilds the env from: what was read from files, not the files.
+        self._portable_kwargs = {**self._init_kwargs, **portable_arguments(kwargs, self.episode_spec)}
         es = self.episode_spec
         self.batch = EpisodeBatch(es, self.num_envs, threads=threads)
         #: Each sub-env's generator (seeded as a single env's by ``reset(seed=s + i)``) and seed.
@@ -115,7 +132,9 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         # began with and the drive torques [N m] of each of its steps since (see __getstate__).
         self._episode_start: list[tuple[GeneratorSnapshot, dict[str, Any] | None] | None] = \
             [None] * self.num_envs
-        self._episode_torques: list[list[npt.NDArray[np.float64]]] = [[] for _ in range(self.num_envs)]
+        width = N_WHEELS + (N_AXLES if es.inflation_mode is not None else 0)
+        cap = math.ceil(es.time_limit / es.sim.control_dt - 1e-9)
+        self._episode_torques = [StepRecord(width, cap) for _ in range(self.num_envs)]
 
     @property
     def dt(self) -> float:
@@ -139,9 +158,10 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         the needs-reset flags and whether the first reset happened. Unpickling replays
         each sub-env's episode so far in its own slot (the slots never interact).
         """
-        return {"init_kwargs": self._init_kwargs, "spec": self.spec, "started": self._started,
+        return {"init_kwargs": self._portable_kwargs, "spec": portable_spec(self.spec, self._portable_kwargs),
+                "started": self._started,
                 "steps": self._steps, "needs_reset": self._needs_reset, "episode_start": self._episode_start,
-                "episode_torques": self._episode_torques,
+                "episode_torques": [r.rows() for r in self._episode_torques],
                 "np_random": list(zip(self.np_randoms, self._np_random_seeds))}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -155,8 +175,8 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 self._begin(i, None, start[1])
                 slot = self._all[i:i + 1]
                 for torques in state["episode_torques"][i]:
-                    batch.advance(slot, torques)
-                self._episode_torques[i] = list(state["episode_torques"][i])
+                    batch.advance(slot, torques[None, :])
+                self._episode_torques[i].extend(state["episode_torques"][i])
             self.np_randoms[i], self._np_random_seeds[i] = state["np_random"][i]
         self._steps[:] = state["steps"]
         self._needs_reset[:] = state["needs_reset"]
@@ -177,7 +197,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         start = (snapshot(rng), copy.deepcopy(options))
         self.batch.begin(i, rng, options)
         self._episode_start[i] = start
-        self._episode_torques[i] = []
+        self._episode_torques[i].clear()
         self._steps[i] = 0
         self._needs_reset[i] = False
 
@@ -191,8 +211,12 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 ``soil_scatter``) for every reset sub-env, and ``reset_mask`` (bool
                 array over the sub-envs).
         """
+        if options is not None and not isinstance(options, Mapping):
+            raise ParameterError(f"reset options = {options!r}: expected None or a mapping of any of "
+                                 f"{['reset_mask', *RESET_OPTIONS]}")
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
+        opts = self.batch.spec.check_options(opts)
         if mask is None:
             idx = self._all
         else:
@@ -203,12 +227,13 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             idx = np.flatnonzero(m)
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
+        elif _seed_ok(seed):
+            seeds = [int(seed) + i for i in range(self.num_envs)]  # type: ignore[arg-type]
         else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ParameterError(f"{len(seeds)} seeds: expected {self.num_envs} (one per sub-env) or one integer")
+            seeds = list(seed) if isinstance(seed, (list, tuple, np.ndarray)) else [seed]  # type: ignore[list-item]
+            if len(seeds) != self.num_envs or not all(s is None or _seed_ok(s) for s in seeds):
+                raise ParameterError(f"seed = {seed!r}: expected None, an integer >= 0 or {self.num_envs} of them "
+                                     "(one per sub-env; None for a fresh one)")
         if not self._started and len(idx) < self.num_envs:
             raise gym.error.ResetNeeded("the first reset() must reset every sub-env (no reset_mask)")
         for i in idx:
@@ -231,10 +256,14 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             active = np.flatnonzero(~self._needs_reset)
         else:
             active, resetting = self._all, self._all[:0]
+        ended = [int(i) for i in active if self._episode_torques[i].full]
+        if ended:
+            raise gym.error.ResetNeeded(f"sub-envs {ended} reached their time limit ({self.time_limit:g} s): reset "
+                                        "them (options={'reset_mask': mask})")
         if len(active):
             batch.advance(active, torques[active])
             for i in active:
-                self._episode_torques[i].append(torques[i:i + 1])
+                self._episode_torques[i].append(torques[i])
             self._steps[active] += 1
             rewards[active] = batch.rewards(active)
             term = batch.flags[active].any(axis=1)

@@ -34,6 +34,7 @@ import numpy as np
 import softsoil_env  # noqa: F401  (registers the ids)
 from softsoil_env import config
 from softsoil_env.envs.env import SoftSoilEnv
+from softsoil_env.envs.spec import MAX_TIME_LIMIT
 from softsoil_env.params import ParameterError
 
 PEER = "BipedalWalker-v3"
@@ -91,12 +92,14 @@ def step_cost_us(course_length: float, first: int, count: int, seed: int = 0,
     """Mean wall time [us] of control steps ``first .. first + count`` of one episode, and
     the mean speed [m/s] over them.
 
-    A constant :data:`SCALING_TORQUE` on dry sand, on a course of ``course_length`` m, no
-    time limit in reach, so that step 10,000 is still mid-course; ``initial_speed`` [m/s]
+    A constant :data:`SCALING_TORQUE` on dry sand, on a course of ``course_length`` m, the
+    longest time limit (:data:`~softsoil_env.envs.spec.MAX_TIME_LIMIT`, 600 s: step 12,000 at 20 Hz),
+    so that step 10,000 is still mid-course; ``initial_speed`` [m/s]
     gives the vehicle a running start (it still speeds up slowly at this torque: the
     late steps run faster, which, if anything, costs more cell writes per substep).
     """
-    env = SoftSoilEnv(course_length=course_length, time_limit=1e6, stuck_min_time=1e3, initial_speed=initial_speed)
+    env = SoftSoilEnv(course_length=course_length, time_limit=MAX_TIME_LIMIT, stuck_min_time=1e3,
+                      initial_speed=initial_speed)
     env.reset(seed=seed)
     a = np.full(env.action_space.shape or (1,), SCALING_TORQUE, dtype=np.float32)
     for _ in range(first):

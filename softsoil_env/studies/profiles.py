@@ -115,6 +115,20 @@ class PerWheel:
         return np.array([float(p(t)[w]) for w, p in enumerate(self.profiles)])
 
 
+def peak_torque(profile: TorqueProfile) -> float:
+    """The largest ``|torque|`` [N m] a profile asks of any wheel at any time (the profiles of this module:
+    their levels and ends; another profile: ``inf``, not bounded here)."""
+    if isinstance(profile, ConstantTorque):
+        return abs(float(profile.torque))
+    if isinstance(profile, RampTorque):
+        return max(abs(float(profile.torque_start)), abs(float(profile.torque_end)))
+    if isinstance(profile, SteppedTorque):
+        return max(abs(float(v)) for v in profile.levels)
+    if isinstance(profile, PerWheel):
+        return max(peak_torque(p) for p in profile.profiles)
+    return math.inf
+
+
 def paper_profile(scenario: PaperScenario, gross_mass: float, terrain: str) -> SteppedTorque:
     """The paper's stepped profile (``scenario``) for a vehicle mass [kg] on a terrain, times from the run start."""
     t_max = scenario.max_torque(gross_mass, terrain)

@@ -6,6 +6,7 @@ chosen terrains and vehicle weights.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -98,14 +99,23 @@ class Trace:
         }
 
 
+class RunStopped(Exception):
+    """:func:`run_profile` was asked to stop (its ``stop`` returned true) before the run's end."""
+
+
 def run_profile(vehicle: VehicleParams, course: Course, profile: TorqueProfile, duration: float,
                 settle_time: float = 4.0, params: SimulationParams | None = None,
-                inflation_pressure: float | None = None) -> Trace:
+                inflation_pressure: float | None = None, stop: Callable[[], bool] | None = None) -> Trace:
     """Settle the vehicle, then drive it with ``profile`` until ``duration`` [s].
 
     Time runs from the start of the settling phase (the paper's convention: settling
     for ``settle_time`` s is part of the run); the profile is evaluated at the start
-    of each control step.
+    of each control step. ``stop``, asked before every control step: when it returns true
+    the run is abandoned (:class:`RunStopped`), so that a stop signal ends a long run
+    within one step.
+
+    Raises:
+        RunStopped: ``stop`` returned true.
     """
     p = replace(params or SimulationParams(), settle_time=settle_time)
     sim = Simulation(vehicle, course, p, inflation_pressure=inflation_pressure)
@@ -116,6 +126,8 @@ def run_profile(vehicle: VehicleParams, course: Course, profile: TorqueProfile, 
         "wheel_velocity")}
     t = settle_time
     for _ in range(n):
+        if stop is not None and stop():
+            raise RunStopped(f"stopped at {t:g} of {duration:g} s")
         sim.step(profile(t))
         t += p.control_dt
         rows["time"].append(t)

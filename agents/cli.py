@@ -1,0 +1,84 @@
+"""The command line of every tool: one parser base, the shared flags and one exit path.
+
+Every tool builds its parser with :class:`ToolParser` and the ``add_*`` helpers, and its
+``main`` is ``return run(PROG, body, argv)``. The error contract is the same everywhere: bad
+input (an argument argparse refuses, or an :class:`~agents.common.AgentError` or
+:class:`~softsoil_env.params.ParameterError` raised while the tool starts) is one line
+``PROG: error: MESSAGE`` on stderr and exit code 2, with nothing written; ``--help`` exits 0.
+Signals are :class:`agents.common.GracefulStop`'s (one handler for every tool).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from softsoil_env.params import ParameterError
+
+from .common import DEFAULT_ENV_ID, AgentError, cli_error, command_name
+
+EVALUATION_SEED = 10000
+"""The first seed of the evaluation tools (episode k is seeded ``S + k``); training keeps below 9000."""
+
+
+class UsageError(AgentError):
+    """An argument the parser refuses (reported as one line, exit code 2, as every bad input)."""
+
+
+class ToolParser(argparse.ArgumentParser):
+    """An argparse parser named as the user called the tool (its console script or ``python -m``),
+    whose errors raise :class:`UsageError` (one line, no usage dump) instead of exiting."""
+
+    def __init__(self, tool: str, description: str, **kwargs: object) -> None:
+        super().__init__(prog=command_name(tool), description=description, **kwargs)  # type: ignore[arg-type]
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(message)
+
+
+def add_out(p: argparse.ArgumentParser, help: str = "output folder (created)", required: bool = True) -> None:
+    """``--out DIR``: where the tool writes."""
+    p.add_argument("--out", type=Path, required=required, help=help)
+
+
+def add_env(p: argparse.ArgumentParser, default: str = DEFAULT_ENV_ID) -> None:
+    """``--env ID``: a registered env id."""
+    p.add_argument("--env", default=default, metavar="ID", help=f"env id (default {default})")
+
+
+def add_env_kwargs(p: argparse.ArgumentParser, help: str | None = None) -> None:
+    """``--env-kwargs KEY=VALUE ...``: env keyword arguments, values read as YAML."""
+    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
+                   help=help or "env keyword arguments, values read as YAML (e.g. course_length=800 gvw_klb=[24,32])")
+
+
+def add_episodes(p: argparse.ArgumentParser, default: int = 20, what: str = "per policy") -> None:
+    """``--episodes N``: episodes per policy (and task)."""
+    p.add_argument("--episodes", type=int, default=default, metavar="N", help=f"episodes {what} (default {default})")
+
+
+def add_seed(p: argparse.ArgumentParser, default: int = EVALUATION_SEED) -> None:
+    """``--seed S``: episode k is seeded ``S + k``."""
+    p.add_argument("--seed", type=int, default=default, metavar="S",
+                   help=f"episode k is seeded S + k (default {default}; training uses seeds below 9000)")
+
+
+def check_count(flag: str, value: int, low: int = 1, high: int | None = None) -> int:
+    """A whole-number flag in ``[low, high]``, or :class:`UsageError` naming it."""
+    if value < low or (high is not None and value > high):
+        bound = f">= {low}" if high is None else f"in {low}..{high}"
+        raise UsageError(f"{flag} {value}: expected {bound}")
+    return value
+
+
+def run(prog: str, body: Callable[[Sequence[str] | None], int], argv: Sequence[str] | None = None) -> int:
+    """Run a tool's ``body(argv)`` (which parses its arguments and does the work) with the one error
+    contract: bad input is ``PROG: error: MESSAGE`` on one line and exit code 2; ``--help`` exits 0."""
+    try:
+        return body(argv)
+    except (AgentError, ParameterError) as err:
+        return cli_error(prog, str(err))
+    except SystemExit as ex:  # --help and --version
+        return int(ex.code) if isinstance(ex.code, int) else 0
