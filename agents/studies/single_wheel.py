@@ -535,6 +535,18 @@ def summarize_spin(runs: Sequence[SpinRun], rig: Rig) -> list[str]:
 # --------------------------------------------------------------------------- command line
 
 
+def load_range_kn(tire: TireParams, radius: float | None, width: float | None) -> tuple[float, float, str]:
+    """The loads [kN] the rig takes on a wheel of another size than ``tire``: any positive load up to the
+    shipped tire's largest, scaled by the footprint ``radius x width`` (a wheel sinks through the soil at
+    a load per unit of its size, not at a load), and the note of the refusal."""
+    r = tire.radius if radius is None or not math.isfinite(radius) else radius
+    b = tire.width if width is None or not math.isfinite(width) else width
+    share = (r * b) / (tire.radius * tire.width)
+    hi = LOAD_KN_RANGE[1] * share
+    return 0.0, hi, (f"{LOAD_KN_RANGE[1]:g} kN on the {tire.name} scaled by this wheel's radius x width "
+                     f"({share:.3g} of the tire's); {LOAD_NOTE}")
+
+
 def _sized_tire(tire: TireParams, radius: float | None, width: float | None, rigid: bool) -> TireParams:
     """The tire with ``--radius-m`` and ``--width-m`` in place of its own (a rigid wheel with ``--rigid``).
 
@@ -634,7 +646,10 @@ def main(argv: list[str] | None = None) -> int:
 
     load_kn: float = args.load_kn
     try:  # the single-wheel env's ranges: the loads and pressures where the rig's physics was shown to hold
-        check_number("--load-kn", load_kn, *LOAD_KN_RANGE, unit="kN", note=f"the single-wheel env's range; {LOAD_NOTE}")
+        custom = args.radius_m is not None or args.width_m is not None
+        lo, hi, note = load_range_kn(config.load_tire(args.tire), args.radius_m, args.width_m) if custom else \
+            (*LOAD_KN_RANGE, f"the single-wheel env's range; {LOAD_NOTE}")
+        check_number("--load-kn", load_kn, lo, hi, unit="kN", note=note, lo_open=custom)
         if args.inflation_kpa is not None:
             check_number("--inflation-kpa", args.inflation_kpa, *INFLATION_KPA_RANGE, unit="kPa")
     except ParameterError as err:
