@@ -92,6 +92,10 @@ ALLOWED: dict[str, tuple[str, ...]] = {
 }
 
 
+#: The values of an SB3 model that hold its last rollout's state, not the policy: cleared by the trust step.
+TRANSIENT = ("_last_obs", "_last_episode_starts", "_last_original_obs")
+
+
 class UntrustedPickle(AgentError):
     """A file of a policy directory that cannot be read without running code from it."""
 
@@ -443,8 +447,11 @@ def _resave_model(folder: Path, model_zip: Path) -> None:
     if cls is None:
         raise AgentError(f"{str(folder)!r}: {META_FILE} has algo {algo!r}: expected 'ppo' or 'sac'")
     model = cls.load(model_zip, device="cpu", custom_objects=saved_policy_objects(model_zip))
+    for name in TRANSIENT:  # the last rollout's state: not the policy, and rebuilt by the next learn()
+        setattr(model, name, None)
     with atomic_open(model_zip, "wb") as fh:
         model.save(fh)
+    model_objects(model_zip)  # what is left must read without trust (a custom policy class does not: refused)
 
 
 def read_vecnormalize_file(path: Path) -> Any:

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import pytest
@@ -47,11 +48,11 @@ def _tool(module: str, *argv: str) -> tuple[int, str]:
 
 
 @pytest.mark.parametrize(("module", "argv", "match"), [
-    ("agents.studies.paper_study", ["--duration", "1e9"], "--duration = 1000000000.0: expected 4.05..600 s"),
+    ("agents.studies.paper_study", ["--duration", "1e9"], "--duration 1000000000.0: expected 4.05..600 s"),
     ("agents.studies.paper_study", ["--profile", "constant:1e9"], "asks 1e+09 N m of a wheel"),
-    ("agents.studies.paper_study", ["--gvw-klb", "100"], "--gvw-klb = 100.0: expected 16..40 klb"),
+    ("agents.studies.paper_study", ["--gvw-klb", "100"], "--gvw-klb 100.0: expected 16..40 klb"),
     ("agents.studies.paper_study", ["--course-length", "1e6"],
-     "--course-length = 1000000.0: expected > 0 and <= 10000 m"),
+     "--course-length 1000000.0: expected > 0 and <= 10000 m"),
     ("agents.studies.single_wheel", ["--terrain", "dry_sand", "--load-kn", "30"],
      "--load-kn = 30.0: expected 1..20 kN"),
     ("agents.evaluation.evaluate", ["--policy", "constant", "--env-kwargs", "course_length=1e8"],
@@ -64,6 +65,18 @@ def test_tools_refuse_unbounded_or_unsound_runs_in_one_line(tmp_path: Path, modu
     assert not (tmp_path / "out").exists()
 
 
+def _wait_for(stream: Any, text: str, timeout: float = 120.0) -> str:
+    """What ``stream`` (a subprocess's pipe) says until it has said ``text`` (read a character at a time: a
+    progress bar writes no newline)."""
+    seen = ""
+    deadline = time.monotonic() + timeout
+    while text not in seen:
+        c = stream.read(1)
+        assert c and time.monotonic() < deadline, seen
+        seen += c
+    return seen
+
+
 def test_the_first_sigterm_stops_a_long_paper_study_run_within_seconds(tmp_path: Path) -> None:
     """Six 600-s runs at a 1-ms step take minutes of wall time; SIGTERM abandons the one under way within
     one control step and writes the runs completed before it."""
@@ -71,11 +84,13 @@ def test_the_first_sigterm_stops_a_long_paper_study_run_within_seconds(tmp_path:
     p = subprocess.Popen([sys.executable, "-m", "agents.studies.paper_study", "--duration", "600",
                           "--physics-dt", "0.001", "--out", str(out)],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(10.0)  # imports, compilation, a run under way
-    assert p.poll() is None
+    seen = _wait_for(p.stderr, "paper_study:")  # the progress bar: the runs under way, the stop signals taken
+    time.sleep(2.0)
+    assert p.poll() is None, seen
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
     _, err = p.communicate(timeout=120)
+    err = seen + err
     assert time.monotonic() - t0 < 5.0 and p.returncode == 128 + signal.SIGTERM, err
     done = "before a run completed: nothing written" in err and not out.exists()
     some = "runs completed, written below" in err and (out / "paper_study.csv").is_file()
@@ -85,10 +100,12 @@ def test_the_first_sigterm_stops_a_long_paper_study_run_within_seconds(tmp_path:
 def test_the_first_sigterm_stops_the_robustness_run_within_seconds_with_the_totals_so_far() -> None:
     p = subprocess.Popen([sys.executable, "-m", "softsoil_env.studies.robustness", "--steps", "100000000", "--only",
                           "terrain dry_sand"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(8.0)
-    assert p.poll() is None
+    seen = _wait_for(p.stdout, "case ")  # the table's header: the stop signals taken
+    time.sleep(2.0)
+    assert p.poll() is None, seen
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
     out, err = p.communicate(timeout=60)
+    out = seen + out
     assert time.monotonic() - t0 < 5.0 and p.returncode == 0, out + err
     assert "stopped by SIGTERM in case 1 of 2" in out and out.splitlines()[-2].startswith("total"), out

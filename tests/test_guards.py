@@ -249,7 +249,7 @@ def test_guard_never_fires_in_normal_episodes(env_id: str) -> None:
 @pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-LeanClay-v0", "SoftSoil/LAV8x8-Mixed-v0"])
 def test_guard_never_fires_at_the_edges_of_the_valid_ranges(env_id: str) -> None:
     """The coarsest physics step, the largest torque and start speed, light and heavy vehicles."""
-    env = gym.make(env_id, physics_dt=0.01, max_torque=20000.0, initial_speed=(-30.0, 30.0), gvw_klb=(16.0, 40.0),
+    env = gym.make(env_id, physics_dt=0.005, max_torque=20000.0, initial_speed=(-30.0, 30.0), gvw_klb=(16.0, 40.0),
                    time_limit=5.0)
     env.action_space.seed(1)
     env.reset(seed=1)

@@ -208,3 +208,30 @@ def test_an_older_directory_loads_its_statistics_pickle_and_the_trust_step_conve
     assert np.array_equal(back["numpy"][1], state["numpy"][1])
     obs = env.observation_space.sample()
     assert np.array_equal(a.act(obs, {}), ev.load_trained(d, env).act(obs, {}))
+
+
+def test_the_trust_step_rewrites_a_model_file_whose_values_need_more_than_data(tmp_path: Path) -> None:
+    """A model.zip holding a value of a class outside the allow-list (here a harmless Fraction) is refused;
+    after the trust step its values read without trust and it acts as before."""
+    from fractions import Fraction
+
+    from agents import policy_files as pf
+
+    d = _policy_copy(tmp_path)
+    src = d / "model.zip"
+    with zipfile.ZipFile(src) as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(entries["data"])
+    data["_last_obs"] = {":type:": "<class 'fractions.Fraction'>",
+                         ":serialized:": base64.b64encode(pickle.dumps(Fraction(1, 3))).decode()}
+    entries["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(src, "w") as z:
+        for n, b in entries.items():
+            z.writestr(n, b)
+    env = gym.make(SAND)
+    with pytest.raises(pf.UntrustedPickle, match=r"refers to fractions\.Fraction"):
+        ev.load_trained(d, env)
+    assert pf.main(["trust", str(d)]) == 0
+    obs = env.observation_space.sample()
+    assert np.array_equal(ev.load_trained(d, env).act(obs, {}), ev.load_trained(POLICIES_DIR / "ppo_dry_sand",
+                                                                                env).act(obs, {}))

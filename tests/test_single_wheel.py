@@ -153,7 +153,7 @@ def test_paper_model_option(tmp_path: Path) -> None:
         (["--terrain", "dry_sand", "--load-kn", "0"], "--load-kn = 0"),
         (["--terrain", "dry_sand", "--load-kn", "-1"], "--load-kn = -1"),
         (["--terrain", "dry_sand", "--load-kn", "nan"], "--load-kn = nan"),
-        (["--terrain", "dry_sand", "--load-kn", "1000"], "1e+06 N"),  # more than the soil can carry
+        (["--terrain", "dry_sand", "--load-kn", "1000"], "--load-kn = 1000.0: expected 1..20 kN"),  # the env's range
         (["--terrain", "dry_sand", "--load-kn", LOAD_KN, "--inflation-kpa", "0"], "--inflation-kpa = 0"),
         (["--terrain", "dry_sand", "--load-kn", LOAD_KN, "--passes", "0"], "--passes = 0"),
         (["--terrain", "dry_sand", "--load-kn", LOAD_KN, "--tire", "no_such_tire"], "no_such_tire"),

@@ -72,7 +72,7 @@ def _key(d: EpisodeDraw) -> tuple:
 def test_the_same_seed_draws_the_same_episode_other_seeds_others_in_range() -> None:
     """A draw is a function of the generator's seed: the same seed, the same weight, speed, soil scatter
     and course; five seeds, five weights and speeds, all inside their ranges."""
-    spec = make_spec(mixed_terrains=["dry_sand", "lean_clay", "snow"], gvw_klb=(24.0, 32.0),
+    spec = make_spec(mixed_terrains=["dry_sand", "lean_clay", "sandy_loam"], gvw_klb=(24.0, 32.0),
                      initial_speed=(0.0, 3.0), course_length=200.0)
     a, b = spec.draw(np.random.default_rng(7)), spec.draw(np.random.default_rng(7))
     assert _key(a) == _key(b)
@@ -139,9 +139,9 @@ def test_action_of_wheel_follows_the_action_groups(mode: str, expected: list[int
     ({"render_mode": "ascii"}, "ascii"),
     ({"soil_scatter": 2.0}, "soil_scatter"),
     ({"pitch_limit_deg": -1.0}, "pitch_limit"),
-    ({"physics_dt": 0.02}, r"physics_dt = 0\.02: expected 0\.001\.\.0\.01 s"),
+    ({"physics_dt": 0.02}, r"physics_dt = 0\.02: expected 0\.001\.\.0\.005 s"),
     ({"physics_dt": 0.0101}, r"physics_dt = 0\.0101"),
-    ({"physics_dt": 5e-5}, r"physics_dt = 5e-05: expected 0\.001\.\.0\.01"),
+    ({"physics_dt": 5e-5}, r"physics_dt = 5e-05: expected 0\.001\.\.0\.005"),
     ({"control_hz": 200.0}, r"control_hz = 200\.0: expected 2\.\.100 Hz"),
     ({"initial_speed": 31.0}, r"initial_speed = 31\.0: expected -30\.\.30 m/s"),
     ({"initial_speed": (-45.0, 5.0)}, r"initial_speed = \(-45\.0, 5\.0\): expected a \(low, high\) "

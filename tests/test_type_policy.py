@@ -18,10 +18,16 @@ from softsoil_env.envs import single_wheel_env, spec
 from softsoil_env.params import ParameterError
 
 WHEEL = softsoil_env.SINGLE_WHEEL_ID
-#: Every id with the numeric arguments of its env (the 8x8 table for the LAV ids, the rig's for the rig).
-TABLES = [(env_id, spec.NUMBER_ARGS) for env_id in softsoil_env.ENV_IDS] + [(WHEEL, single_wheel_env.NUMBER_ARGS)]
-#: A valid value of an argument inside its range (the default where the id sets one).
+#: Every id (each checked against its env's table of numeric arguments: the 8x8's for the LAV ids, the rig's).
+IDS = [*softsoil_env.ENV_IDS, WHEEL]
+
+
+def _table(env_id: str) -> dict:
+    return single_wheel_env.NUMBER_ARGS if env_id == WHEEL else spec.NUMBER_ARGS
+
+
 def _valid(table: dict, name: str) -> float:
+    """A value of an argument inside its range."""
     lo, hi, _, lo_open = table[name]
     return 0.5 * (lo + hi) if lo_open else lo
 
@@ -31,9 +37,9 @@ def _make(env_id: str, **kwargs: Any) -> gym.Env:
     return env
 
 
-@pytest.mark.parametrize(("env_id", "table"), TABLES, ids=[t[0] for t in TABLES])
-def test_every_numeric_argument_refuses_strings_booleans_none_and_containers_naming_itself(env_id: str,
-                                                                                           table: dict) -> None:
+@pytest.mark.parametrize("env_id", IDS)
+def test_every_numeric_argument_refuses_strings_booleans_none_and_containers_naming_itself(env_id: str) -> None:
+    table = _table(env_id)
     fixed = {"SoftSoil/LAV8x8-SandSlope-v0": ("grade_deg",), "SoftSoil/LAV8x8-Randomised-v0": ("grade_deg",)}
     for name, (lo, _, unit, _) in table.items():
         if name in fixed.get(env_id, ()):
@@ -49,8 +55,9 @@ def test_every_numeric_argument_refuses_strings_booleans_none_and_containers_nam
             assert not unit.strip("()") or unit in msg, (env_id, name, msg)
 
 
-@pytest.mark.parametrize(("env_id", "table"), TABLES, ids=[t[0] for t in TABLES])
-def test_numpy_scalars_are_numbers(env_id: str, table: dict) -> None:
+@pytest.mark.parametrize("env_id", IDS)
+def test_numpy_scalars_are_numbers(env_id: str) -> None:
+    table = _table(env_id)
     for name in ("control_hz", "physics_dt", "max_torque", "time_limit"):
         env = _make(env_id, **{name: np.float32(_valid(table, name)) if name != "physics_dt" else np.float64(0.005)})
         env.close()

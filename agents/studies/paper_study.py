@@ -31,7 +31,7 @@ so on stderr).
 Bad input (unknown terrain or scenario, an unreadable profile or one that asks more than the
 env's 20 kN m of a wheel, a weight outside the env's 16..40 klb, a duration that does not go
 beyond the settling phase or goes beyond the env's longest episode (600 s), a course longer
-than its 10 km, a physics step outside 1..10 ms or one that does not divide the control step)
+than its 10 km, a physics step outside 1..5 ms or one that does not divide the control step)
 prints one ``paper_study: error: ...`` line to stderr and exits with code 2. SIGINT or SIGTERM
 abandons the run under way within one control step and writes the runs completed before it
 (exit code 128 + the signal's number).
@@ -169,8 +169,8 @@ def _checked(flag: str, value: Any, lo: float, hi: float, unit: str, note: str, 
     """:func:`~softsoil_env.params.check_number` of a command-line value, refused as a :class:`StudyError`."""
     try:
         check_number(flag, value, lo, hi, unit=unit, note=note, lo_open=lo_open)
-    except ParameterError as err:
-        raise StudyError(str(err)) from None
+    except ParameterError as err:  # written as the tool's other refusals: the flag, then the value
+        raise StudyError(str(err).replace(f"{flag} = ", f"{flag} ", 1)) from None
 
 
 def _unique(values: Sequence[T]) -> list[T]:

@@ -105,7 +105,7 @@ class SoftSoilEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     (low, high) range drawn per reset, within 16..40 for the LAV; default 28), ``vehicle`` (preset, default
     ``"lav25"``), ``inflation_kpa`` (60..400, default per terrain), ``max_torque`` (N m per
     unit action, at most 20000, default 3000), ``action_mode``, ``control_hz`` (2..100, default 20),
-    ``physics_dt`` (s, 1e-3..0.01, default 0.005), ``settle_time`` (s, 0..10, default 0.25), ``grade_deg``
+    ``physics_dt`` (s, 1e-3..5e-3, default 0.005), ``settle_time`` (s, 0..10, default 0.25), ``grade_deg``
     (-15..15), ``time_limit`` (s, default 40, at most 600), ``soil_scatter`` (default 0.05), ``initial_speed``
     (m/s or a (low, high) range, within -30..30), the reward and termination weights of
     :class:`~softsoil_env.envs.task.RewardParams` (``slip_threshold``, ``slip_weight``, ``slip_penalty``,

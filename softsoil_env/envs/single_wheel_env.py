@@ -43,7 +43,6 @@ from ..physics.terrain import Course, TrackMemory
 from . import task
 from .batch import StepRecord, action_array
 from .spec import (
-    CONTROL_HZ_RANGE,
     CTIS_RANGE_KPA,
     CTIS_RATE_KPA_S,
     MAX_SETTLE_TIME,
@@ -81,6 +80,10 @@ MAX_TRACK_LENGTH = 10_000.0
 #: LAV's own (180 kg, 20 kg m^2, ``configs/vehicles/lav25.yaml``), within a factor of 2.5 either way.
 WHEEL_MASS_RANGE = (72.0, 450.0)
 SPIN_INERTIA_RANGE = (8.0, 50.0)
+#: The rig's control rates [Hz] (``control_hz``): at 2 Hz a wheel at full torque with the immobilisation
+#: test's timer off dug itself a wheel's depth into dry sand within one control step, between two of the
+#: sinkage test's looks; from 5 Hz the test ends the episode first (``python -m softsoil_env.studies.robustness``).
+CONTROL_HZ_RANGE = (5.0, 100.0)
 #: The rig's numeric arguments with a fixed range: ``(low, high, unit, low end open)`` (as the vehicle env's
 #: :data:`softsoil_env.envs.spec.NUMBER_ARGS`, whose reward and immobilisation entries it shares).
 NUMBER_ARGS: dict[str, tuple[float, float, str, bool]] = {
@@ -158,7 +161,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     :class:`~softsoil_env.params.TerrainParams`; default ``"dry_sand"``), ``load_kn`` (1..20 kN, default 15.6,
     or a range), ``inflation_kpa`` (default per terrain), ``max_torque`` (default 3000 N m, at most 6000:
     the rig's drive has no engine to cap its power, and fades out at the LAV's top speed, 27.8 m/s of
-    rim speed), ``track_length`` (m, default 100, at most 10 000), ``control_hz``, ``physics_dt``,
+    rim speed), ``track_length`` (m, default 100, at most 10 000), ``control_hz`` (5..100 Hz), ``physics_dt``,
     ``settle_time``, ``time_limit`` (s, default 40, at most 600), ``wheel_mass`` (72..450 kg) and
     ``wheel_spin_inertia`` (8..50 kg m^2), reward weights as in
     :class:`~softsoil_env.envs.env.SoftSoilEnv`, the immobilisation test's ``stuck_time`` (s, default

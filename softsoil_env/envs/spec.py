@@ -9,6 +9,27 @@ builds and settles its :class:`~softsoil_env.physics.simulation.Simulation` in a
 storage. The batch (:class:`~softsoil_env.envs.batch.EpisodeBatch`) is built from a spec and
 a count; the single env is a batch of one, the vector env a batch of N driven by N
 generators.
+
+:func:`make_spec`'s arguments beyond the env docstring's:
+
+``randomisation`` (a preset name under ``configs/randomisation/``, e.g. ``"default"``, a YAML
+path or a :class:`~softsoil_env.params.Randomisation`): each episode draws its soils, segment
+layout, weight and grade from it (:meth:`EpisodeSpec.draw`); ``gvw_klb``, ``segment_length``
+and ``soil_scatter`` are then not used, and ``mixed_terrains``, ``layout_seed``, ``slope_deg``
+and a nonzero ``grade_deg`` are refused. The tires run at their default pressure (the drawn
+soils are not in their per-terrain table) unless ``inflation_kpa`` is given.
+
+``terrain`` and each of ``mixed_terrains`` is a preset name, a ``.yaml`` path, a mapping with a
+preset file's keys or a :class:`~softsoil_env.params.TerrainParams`
+(:func:`~softsoil_env.config.terrain_params`). ``course`` (a sequence of ``(terrain,
+length_m)`` pairs, each terrain in any of those forms) lays out a fixed, ordered course from
+x = 0, the same every episode (the soils still scattered per episode by ``soil_scatter``, one
+draw per distinct terrain); it replaces ``terrain``, ``mixed_terrains``, ``layout_seed`` and
+``segment_length`` (so that it works on every id) and is refused with a ``randomisation``.
+``course_length`` defaults to the segments' total; a longer one extends the last segment to
+it, a shorter one is refused. The episode's goal is the course's end; past it the last
+segment's soil goes on for the soil memory's lead-out. Terrains of one name must have one
+set of parameters (``info["terrain_id"]`` indexes the names).
 """
 
 from __future__ import annotations
@@ -69,8 +90,10 @@ def action_of_wheel(action_mode: str) -> npt.NDArray[np.int64]:
 
 
 #: The physics substep range [s] the env accepts: the accuracy study (``python -m
-#: softsoil_env.studies.accuracy``) shows 10 ms already failing on lean clay; coarser steps pitch the vehicle over.
-PHYSICS_DT_RANGE = (1e-3, 0.01)
+#: softsoil_env.studies.accuracy``) shows 10 ms already failing on lean clay, and at 10 ms a
+#: heavy vehicle on stiff tires (40 klb, 400 kPa) chatters, its wheels hopping 15 cm within a
+#: control step (``python -m softsoil_env.studies.robustness``); 5 ms, the default, holds.
+PHYSICS_DT_RANGE = (1e-3, 5e-3)
 #: Control rates [Hz] the env accepts: the robustness script's extremes.
 CONTROL_HZ_RANGE = (2.0, 100.0)
 #: Largest ``|initial_speed|`` [m/s] (above the LAV's top speed of 27.8 m/s).
@@ -716,26 +739,8 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
               course: Sequence[tuple[TerrainArg, float]] | None = None,
               torque_range: tuple[float, float] = (-1.0, 1.0)) -> EpisodeSpec:
     """The checked :class:`EpisodeSpec` of the 8x8 env's keyword arguments (documented in
-    :class:`~softsoil_env.envs.env.SoftSoilEnv`).
-
-    ``randomisation`` (a preset name under ``configs/randomisation/``, e.g. ``"default"``, a YAML
-    path or a :class:`~softsoil_env.params.Randomisation`): each episode draws its soils, segment
-    layout, weight and grade from it (:meth:`EpisodeSpec.draw`); ``gvw_klb``, ``segment_length``
-    and ``soil_scatter`` are then not used, and ``mixed_terrains``, ``layout_seed``, ``slope_deg``
-    and a nonzero ``grade_deg`` are refused. The tires run at their default pressure (the drawn
-    soils are not in their per-terrain table) unless ``inflation_kpa`` is given.
-
-    ``terrain`` and each of ``mixed_terrains`` is a preset name, a ``.yaml`` path, a mapping with a
-    preset file's keys or a :class:`~softsoil_env.params.TerrainParams`
-    (:func:`~softsoil_env.config.terrain_params`). ``course`` (a sequence of ``(terrain,
-    length_m)`` pairs, each terrain in any of those forms) lays out a fixed, ordered course from
-    x = 0, the same every episode (the soils still scattered per episode by ``soil_scatter``, one
-    draw per distinct terrain); it replaces ``terrain``, ``mixed_terrains``, ``layout_seed`` and
-    ``segment_length`` (so that it works on every id) and is refused with a ``randomisation``.
-    ``course_length`` defaults to the segments' total; a longer one extends the last segment to
-    it, a shorter one is refused. The episode's goal is the course's end; past it the last
-    segment's soil goes on for the soil memory's lead-out. Terrains of one name must have one
-    set of parameters (``info["terrain_id"]`` indexes the names).
+    :class:`~softsoil_env.envs.env.SoftSoilEnv`; ``randomisation``, the terrain forms and ``course`` in
+    this module's docstring).
 
     Raises:
         ParameterError: a value outside its documented range, naming the value and the range.
@@ -744,9 +749,7 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
     n = check_numbers(args, NUMBER_ARGS, NUMBER_NOTES)  # every plain number, in its own unit
     check_choice("action_mode", action_mode, ACTION_MODES)
     _check_terrains(mixed_terrains)
-    if not isinstance(vehicle, (str, Path, VehicleParams)):
-        raise ParameterError(f"vehicle = {vehicle!r}: expected a preset name {config.list_presets('vehicles')}, a "
-                             "path to a .yaml file or a VehicleParams")
+    preset, vehicle_name = _vehicle_preset(vehicle)
     fixed = None if course is None else _fixed_course(course)
     if fixed is not None and randomisation is not None:
         raise ParameterError(f"course with randomisation = {str(randomisation)!r}: expected one of the two (the "
@@ -758,19 +761,12 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
         n["course_length"] = check_number("course_length", course_length, 0.0, MAX_COURSE_LENGTH, unit="m",
                                           lo_open=True, note=NUMBER_NOTES["course_length"])
     tow = _tow(n["tow_force_kn"], n["tow_rate_kn_s_per_m"], tow_hitch_m)
-    if layout_seed is not None:
-        check_number("layout_seed", layout_seed, 0, 2.0**63, hi_open=True, integer=True, note="or None")
-        if mixed_terrains is None:
-            raise ParameterError(f"layout_seed = {layout_seed!r}: expected only with mixed_terrains (a uniform course "
-                                 "has one layout)")
+    _check_layout_seed(layout_seed, mixed_terrains)
     infl = inflation_settings(inflation_control, inflation_mode, inflation_range_kpa, inflation_rate_kpa_s,
                               inflation_kpa)
     speed_range = _check_speed(initial_speed)
     seg_range = _check_segments(segment_length, n["course_length"], mixed_terrains is not None and fixed is None)
     terrains, fixed_course = _course_terrains(terrain, mixed_terrains, fixed, n["course_length"])
-    # its own weight: the mass range to check against
-    preset = vehicle if isinstance(vehicle, VehicleParams) else config.load_vehicle(vehicle)
-    vehicle_name = preset.name if isinstance(vehicle, VehicleParams) else str(vehicle)
     gvw_range = _check_weight(gvw_klb, preset.gross_weight_klb, vehicle_name)
     if slope is not None and grade_deg != 0.0:
         raise ParameterError(f"grade_deg = {grade_deg!r} with slope_deg = {slope_deg!r}: expected one of the two (a "
@@ -792,14 +788,37 @@ def make_spec(terrain: TerrainArg = "dry_sand", mixed_terrains: Sequence[Terrain
                              f"{spec.run_up + spec.slope_length:g} m (the crest on the course)"
                              + (" (the course's segments set it; give a course_length)" if fixed else ""))
     if randomisation is not None:
-        rz = _randomisation(randomisation, mixed_terrains, layout_seed, slope_deg, grade_deg)
-        gvw_range = _check_weight(rz.gvw_klb, preset.gross_weight_klb, vehicle_name)
-        spec = replace(spec, randomisation=rz, gvw_klb=rz.gvw_klb, mixed=True, segment_length=rz.segment_length)
-        _check_segments(rz.segment_length, spec.course_length, True)
+        spec = _with_randomisation(spec, _randomisation(randomisation, mixed_terrains, layout_seed, slope_deg,
+                                                        grade_deg))
     _check_start_pressure(spec, inflation_range_kpa)
-    _check_carried(spec, gvw_range[1])
+    _check_carried(spec, spec.gvw_klb[1])
     # The template vehicle at the range's low weight (as gvw_klb), so that no episode uses the preset's mass.
-    return replace(spec, vehicle=replace(preset, gross_mass=config.klb_to_kg(gvw_range[0])))
+    return replace(spec, vehicle=replace(preset, gross_mass=config.klb_to_kg(spec.gvw_klb[0])))
+
+
+def _with_randomisation(spec: EpisodeSpec, rz: Randomisation) -> EpisodeSpec:
+    """``spec`` drawing its soils, layout, weight and grade from ``rz`` (its weights and segments checked)."""
+    _check_weight(rz.gvw_klb, spec.reference_weight_klb, spec.vehicle_name)
+    _check_segments(rz.segment_length, spec.course_length, True)
+    return replace(spec, randomisation=rz, gvw_klb=rz.gvw_klb, mixed=True, segment_length=rz.segment_length)
+
+
+def _vehicle_preset(vehicle: Any) -> tuple[VehicleParams, str]:
+    """The vehicle argument's preset (its own weight: the mass range to check against) and its name."""
+    if isinstance(vehicle, VehicleParams):
+        return vehicle, vehicle.name
+    if not isinstance(vehicle, (str, Path)):
+        raise ParameterError(f"vehicle = {vehicle!r}: expected a preset name {config.list_presets('vehicles')}, a "
+                             "path to a .yaml file or a VehicleParams")
+    return config.load_vehicle(vehicle), str(vehicle)
+
+
+def _check_layout_seed(layout_seed: Any, mixed_terrains: Any) -> None:
+    if layout_seed is not None:
+        check_number("layout_seed", layout_seed, 0, 2.0**63, hi_open=True, integer=True, note="or None")
+        if mixed_terrains is None:
+            raise ParameterError(f"layout_seed = {layout_seed!r}: expected only with mixed_terrains (a uniform course "
+                                 "has one layout)")
 
 
 def portable_arguments(kwargs: Mapping[str, Any], spec: EpisodeSpec) -> dict[str, Any]:

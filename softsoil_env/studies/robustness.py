@@ -3,7 +3,8 @@
 Steps every registered id over its defaults, the extremes of every argument that changes
 the physics (each alone, from the ranges the envs accept: :data:`softsoil_env.envs.spec.NUMBER_ARGS`
 and the single-wheel env's), the shipped terrains, and drawn combinations of those
-extremes, with actions of mixed kinds, and counts:
+extremes (the episode-ending arguments at their late ends: :data:`LATE_END`), with actions
+of mixed kinds, and counts:
 
 * env steps taken (all sub-envs counted) and episodes ended;
 * resets refused with a :class:`~softsoil_env.params.ParameterError` (a soil that cannot
@@ -74,6 +75,10 @@ FAILURES = ("nonfinite", "exceptions", "out_of_bounds", "guard", "jumps")
 #: (or the course's end, or the guard) ends it: the vehicle keeps digging, spinning or pitching for
 #: the whole episode.
 NO_EARLY_END = {"stuck_min_time": 1e3, "stuck_distance": 0.0, "stuck_depth": spec.MAX_STUCK_DEPTH}
+#: The end of each episode-ending argument's range that ends episodes latest (a drawn combination takes it or
+#: the default; the other end, which ends every episode at once, is run on its own).
+LATE_END = {"stuck_depth": spec.MAX_STUCK_DEPTH, "pitch_limit_deg": spec.NUMBER_ARGS["pitch_limit_deg"][1],
+            "stuck_min_time": spec.NUMBER_ARGS["stuck_min_time"][1], "stuck_distance": 0.0}
 #: The 8x8 arguments whose extremes change what the physics meets (the reward weights do not).
 VEHICLE_PHYSICS_ARGS = ("max_torque", "control_hz", "physics_dt", "settle_time", "grade_deg", "soil_scatter",
                         "stuck_depth", "pitch_limit_deg", "stuck_min_time", "stuck_distance", "inflation_rate_kpa_s")
@@ -92,8 +97,8 @@ class Case:
     num_envs: int | None = None
     """Sub-envs for this case (``None``: the run's ``--num-envs``)."""
     weight: float = 1.0
-    """Its share of the steps, relative to the others' (the single-wheel env, stepped in Python, gets
-    :data:`WHEEL_WEIGHT`)."""
+    """Its share of the steps, relative to the others' (:func:`_weight`: less for the single-wheel env,
+    stepped in Python, and for control steps of more than 10 physics substeps)."""
 
 
 #: The single-wheel cases' share of the steps, relative to an 8x8 case's: the rig steps a Python loop
@@ -132,7 +137,7 @@ def wheel_extremes() -> dict[str, tuple[Any, ...]]:
     return out
 
 
-def cases(combinations: int = 4, seed: int = 0) -> list[Case]:
+def cases(combinations: int = 6, seed: int = 0) -> list[Case]:
     """The cases: every id at its defaults; each shipped terrain; each physics argument's extremes
     alone on LAV8x8-v0 and the single wheel; the tasks' own extremes; with early ends switched off;
     and ``combinations`` drawn combinations of extremes per id (each argument at its low end, its
@@ -151,8 +156,16 @@ def cases(combinations: int = 4, seed: int = 0) -> list[Case]:
         for k in range(combinations):
             kw = _combination(env_id, rng)
             out.append(Case(f"{_short_id(env_id)} combination {k}", env_id, kw))
-    return [c if c.env_id != softsoil_env.SINGLE_WHEEL_ID else
-            Case(c.name, c.env_id, c.kwargs, c.num_envs, WHEEL_WEIGHT) for c in out]
+    return [Case(c.name, c.env_id, c.kwargs, c.num_envs, _weight(c)) for c in out]
+
+
+def _weight(case: Case) -> float:
+    """A case's share of the steps: :data:`WHEEL_WEIGHT` for the rig, and a case whose control step takes
+    more physics substeps than the default 10 a share cut by as much (each of its steps is that much
+    more simulated work), so that no case holds up the run."""
+    spec_kwargs = {**(gym.spec(case.env_id).kwargs or {}), **case.kwargs}
+    substeps = round(1.0 / float(spec_kwargs.get("control_hz", 20.0)) / float(spec_kwargs.get("physics_dt", 0.005)))
+    return (WHEEL_WEIGHT if case.env_id == softsoil_env.SINGLE_WHEEL_ID else 1.0) * min(1.0, 10.0 / max(substeps, 1))
 
 
 def _task_cases(terrains: Sequence[str]) -> list[Case]:
@@ -178,8 +191,9 @@ def _task_cases(terrains: Sequence[str]) -> list[Case]:
              {**NO_EARLY_END, "max_torque": single_wheel_env.MAX_TORQUE, "load_kn": 1.0}),
         Case("wheel no early end, hard, 20 kN", softsoil_env.SINGLE_WHEEL_ID,
              {**NO_EARLY_END, "max_torque": single_wheel_env.MAX_TORQUE, "load_kn": single_wheel_env.LOAD_KN_RANGE[1]}),
-        Case("wheel no early end, hard, 2 Hz", softsoil_env.SINGLE_WHEEL_ID,
-             {**NO_EARLY_END, "max_torque": single_wheel_env.MAX_TORQUE, "control_hz": 2.0}),
+        Case("wheel no early end, hard, 5 Hz", softsoil_env.SINGLE_WHEEL_ID,
+             {**NO_EARLY_END, "max_torque": single_wheel_env.MAX_TORQUE,
+              "control_hz": single_wheel_env.CONTROL_HZ_RANGE[0]}),
         Case("hill start +15 deg", VEHICLE_ID, {"slope_deg": 15.0, "run_up": -50.0, "slope_length": 80.0}),
         Case("slope -15 deg", VEHICLE_ID, {"slope_deg": -15.0, "run_up": 5.0, "slope_length": 100.0}),
         Case("tow 60 kN + 10 kN s/m", VEHICLE_ID, {"tow_force_kn": 60.0, "tow_rate_kn_s_per_m": 10.0}),
@@ -206,6 +220,8 @@ def _combination(env_id: str, rng: np.random.Generator) -> dict[str, Any]:
     extremes = wheel_extremes() if wheel else vehicle_extremes()
     kw: dict[str, Any] = {}
     for name, values in extremes.items():
+        if name in LATE_END:  # the early-ending ends are run alone; a combination keeps its episodes going
+            values = (LATE_END[name],)
         pick = int(rng.integers(len(values) + 1))
         if pick < len(values):
             kw[name] = values[pick]
@@ -452,7 +468,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--steps", type=int, default=5_000_000, help="env steps in all (all sub-envs counted), "
                     "shared equally among the cases; at most 1e9")
     ap.add_argument("--num-envs", type=int, default=16, help="sub-envs per case (1..256)")
-    ap.add_argument("--combinations", type=int, default=4, help="drawn combinations of extremes per id (0..100)")
+    ap.add_argument("--combinations", type=int, default=6, help="drawn combinations of extremes per id (0..100)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--only", default=None, help="run only the cases whose name contains this text")
     ap.add_argument("--kinds", nargs="+", default=list(ACTION_KINDS), choices=ACTION_KINDS,
@@ -476,12 +492,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     share = args.steps / sum(c.weight for c in todo)
     total = dict.fromkeys(COUNTS, 0)
-    print(f"{len(todo)} cases, {math.ceil(share)} env steps each ({math.ceil(WHEEL_WEIGHT * share)} for the single "
-          f"wheel), {args.num_envs} sub-envs each, mixed action kinds ({', '.join(args.kinds)}) in segments of "
-          "5-100 steps")
-    print(f"{'case':44s}" + "".join(f"{k:>14s}" for k in COUNTS), flush=True)
     t0 = time.perf_counter()
-    with _FirstStop() as stop:
+    with _FirstStop() as stop:  # the header says the stop signals are taken
+        print(f"{len(todo)} cases, up to {math.ceil(share)} env steps each (fewer for the single wheel and for "
+              f"control steps of more than 10 substeps), {args.num_envs} sub-envs each, mixed action kinds "
+              f"({', '.join(args.kinds)}) in segments of 5-100 steps")
+        print(f"{'case':44s}" + "".join(f"{k:>14s}" for k in COUNTS), flush=True)
         for ci, c in enumerate(todo):
             n = c.num_envs or args.num_envs
             row = run_case(c, max(n, math.ceil(c.weight * share)), n, seed=args.seed + 1000 * ci, kinds=args.kinds,
