@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -51,7 +52,7 @@ from ..physics import soil_tire as st
 from ..physics.backend import SimStorage, specialised
 from ..physics.simulation import POWER_FLOOR, Simulation
 from . import task
-from .spec import CTIS_SPEED_TABLE, EpisodeSpec, action_of_wheel, inflation_target, torque_action_map
+from .spec import CTIS_SPEED_TABLE, EpisodeDraw, EpisodeSpec, action_of_wheel, inflation_target, torque_action_map
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -59,6 +60,8 @@ IntArray = npt.NDArray[np.int64]
 #: Batches of at least this many stepping episodes are split among threads (one per
 #: core by default, :attr:`EpisodeBatch.threads`); the results are the same.
 PARALLEL_MIN_SLOTS = 8
+#: A new episode to begin: its slot, the generator it is drawn from and its reset options.
+Begin = tuple[int, np.random.Generator, "dict[str, Any] | None"]
 #: Per-wheel readings of ``info``, by key, in the row order of :attr:`EpisodeBatch.wheel_readings`.
 WHEEL_READINGS = ("slip", "slip_unloaded", "sinkage_m", "depth_m", "tire_deflection_m", "load_N", "drawbar_pull_N",
                   "motion_resistance_N", "torque_Nm", "tractive_efficiency")
@@ -152,9 +155,32 @@ class EpisodeBatch:
 
     def begin(self, slot: int, rng: np.random.Generator, options: dict[str, Any] | None = None) -> Simulation:
         """Draw an episode of the spec from ``rng``, build it in ``slot`` and compute its observation."""
-        spec = self.spec
-        draw = spec.draw(rng, options)
-        sim = spec.start(draw, self.storage, slot)
+        sim, draw = self._prepare(slot, rng, options)
+        if sim.settle_substeps > 0:
+            self.storage.advance(sim.slots, sim.settle_substeps, self.params)
+        return self._finish(sim, draw)
+
+    def begin_many(self, begins: Sequence[Begin]) -> list[Simulation]:
+        """:meth:`begin` of each ``(slot, generator, options)`` of ``begins`` (distinct slots), the
+        settling of all of them shared among the threads: the same episodes, bit for bit."""
+        pending = [self._prepare(*b) for b in begins]
+        items = np.array([sim.slot for sim, _ in pending], dtype=np.int64)
+        counts = np.array([sim.settle_substeps for sim, _ in pending], dtype=np.int64)
+        self._run(items, counts, None)
+        return [self._finish(sim, draw) for sim, draw in pending]
+
+    def _prepare(self, slot: int, rng: np.random.Generator, options: dict[str, Any] | None
+                 ) -> tuple[Simulation, EpisodeDraw]:
+        """The first part of :meth:`begin`: the episode drawn and its vehicle placed in ``slot``, not
+        yet settled (its ``settle_substeps`` left to run)."""
+        draw = self.spec.draw(rng, options)
+        return self.spec.start(draw, self.storage, slot, settle=False), draw
+
+    def _finish(self, sim: Simulation, draw: EpisodeDraw) -> Simulation:
+        """The last part of :meth:`begin`, after the settling substeps: the episode's readings,
+        task state and first observation."""
+        sim.finish_reset(draw.initial_speed)
+        slot = sim.slot
         self._slope_grade[slot] = draw.slope_grade or 0.0
         self._gvw_klb[slot] = sim.vehicle_params.gross_weight_klb
         self.sims[slot] = sim
@@ -167,13 +193,14 @@ class EpisodeBatch:
         ts.static_load[slot] = ts.weight[slot] / N_WHEELS
         ts.course_end[slot] = sim.course.end
         ts.radius[slot] = vp.tire.radius
+        one = sim.slots
         if self.inflation:
             self.pressure[slot] = sim.inflation_pressure
             self._base_top_speed[slot] = self.storage.scalars[slot, SC_TOP_SPEED]
-            _inflate(np.array([slot], dtype=np.int64), np.full((1, N_AXLES), sim.inflation_pressure), 0.0,
+            _inflate(one, np.full((1, N_AXLES), sim.inflation_pressure), 0.0,
                      self.pressure, self.storage.tire_table, self.storage.scalars, self._base_top_speed,
                      self._speed_limits)
-        self._after(np.array([slot], dtype=np.int64), self.storage.count, self.params.physics_dt, self.inputs, ts,
+        self._after(one, self.storage.count, self.params.physics_dt, self.inputs, ts,
                     self.wheel_readings, self.vehicle_readings, False)
         return sim
 
@@ -206,17 +233,17 @@ class EpisodeBatch:
             out[:, N_WHEELS:] = targets if targets.shape[1] == N_AXLES else np.repeat(targets, N_AXLES, axis=1)
         return out
 
-    def _substeps(self, slots: IntArray) -> None:
-        """All physics substeps of one control step for ``slots`` (any thread)."""
-        self.storage.advance(slots, self.substeps, self.params)
+    def advance(self, slots: IntArray, torques: FloatArray, begins: Sequence[Begin] = ()) -> list[Simulation]:
+        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order),
+        and a new episode (:meth:`begin`) in each ``(slot, generator, options)`` of ``begins``
+        (other slots), in the same pass; returns the new episodes' simulations.
 
-    def advance(self, slots: IntArray, torques: FloatArray) -> None:
-        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order).
-
-        With :attr:`threads` > 1 and at least :data:`PARALLEL_MIN_SLOTS` slots, the
-        slots are split among that many threads, each running all the substeps of
-        its share: pymunk's C step and the compiled kernel release the GIL, and the
-        episodes never interact, so the results are those of one thread.
+        The slots' substeps are a queue of work that :attr:`threads` threads share
+        (:meth:`SimStorage.run_queue <softsoil_env.physics.backend.SimStorage.run_queue>`,
+        from :data:`PARALLEL_MIN_SLOTS` slots up), this one among them: it first draws and
+        places the new episodes (Python, while the other threads step the others) and settles
+        them, then takes from the queue what is left. pymunk's C step and the compiled kernel
+        release the GIL, and the episodes never interact, so the results are those of one thread.
         """
         s = self.storage
         slots = np.ascontiguousarray(slots, dtype=np.int64)  # as the compiled calls take them
@@ -225,16 +252,42 @@ class EpisodeBatch:
             _inflate(slots, torques[:, N_WHEELS:],
                      self.spec.inflation_rate * self.params.control_dt, self.pressure, s.tire_table, s.scalars,
                      self._base_top_speed, self._speed_limits)
-        n_threads = min(self.threads, len(slots) // (PARALLEL_MIN_SLOTS // 2))
-        if n_threads > 1:
+        pending: list[tuple[Simulation, EpisodeDraw]] = []
+
+        def prepare() -> None:  # in this thread, while the others step the slots
+            for b in begins:
+                sim, draw = self._prepare(*b)
+                pending.append((sim, draw))
+                if sim.settle_substeps > 0:
+                    s.advance(sim.slots, sim.settle_substeps, self.params)
+
+        self._run(slots, np.full(len(slots), self.substeps, dtype=np.int64), prepare if begins else None)
+        if len(slots):
+            self._after(slots, s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
+                        self.vehicle_readings, True)
+        return [self._finish(sim, draw) for sim, draw in pending]
+
+    def _run(self, items: IntArray, substeps: IntArray, during: Callable[[], None] | None) -> None:
+        """Run the queue of ``substeps[j]`` substeps of slot ``items[j]``, shared among up to
+        :attr:`threads` threads (this one included); ``during`` runs in this thread first, while
+        the others take items (its exception, if any, raised once the queue is done)."""
+        s = self.storage
+        counter = np.zeros(1, dtype=np.int64)
+        n_threads = min(self.threads, len(items) // (PARALLEL_MIN_SLOTS // 2))
+        futures = []
+        if n_threads > 1 and s.compiled(items):
             if self._pool is None:
-                self._pool = ThreadPoolExecutor(max_workers=self.threads, thread_name_prefix="softsoil")
-            for f in [self._pool.submit(self._substeps, part) for part in np.array_split(slots, n_threads)]:
+                s.run_queue(items[:0], substeps[:0], np.zeros(1, dtype=np.int64), self.params)  # compiled here
+                self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="softsoil")
+            futures = [self._pool.submit(s.run_queue, items, substeps, counter, self.params)
+                       for _ in range(n_threads - 1)]
+        try:
+            if during is not None:
+                during()
+        finally:
+            s.run_queue(items, substeps, counter, self.params)
+            for f in futures:
                 f.result()
-        else:
-            self._substeps(slots)
-        self._after(slots, s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
-                    self.vehicle_readings, True)
 
     def close(self) -> None:
         """Stop the worker threads (if any)."""

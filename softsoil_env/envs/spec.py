@@ -400,11 +400,15 @@ class EpisodeSpec:
         vehicle = replace(self.vehicle, gross_mass=config.klb_to_kg(gvw))
         return EpisodeDraw(vehicle, course, v0, self.inflation_pressure, grade)
 
-    def start(self, draw: EpisodeDraw, storage: SimStorage, slot: int) -> Simulation:
-        """Build and settle ``draw``'s simulation in slot ``slot`` of ``storage``, at its initial speed."""
+    def start(self, draw: EpisodeDraw, storage: SimStorage, slot: int, settle: bool = True) -> Simulation:
+        """Build and settle ``draw``'s simulation in slot ``slot`` of ``storage``, at its initial speed.
+
+        ``settle=False`` only places it: the caller runs its ``settle_substeps`` on the slot and
+        then calls ``finish_reset(draw.initial_speed)`` (:class:`~softsoil_env.physics.simulation.Simulation`).
+        """
         sim = Simulation(draw.vehicle, draw.course, self.sim, inflation_pressure=draw.inflation_pressure,
-                         storage=storage, slot=slot, tow=self.tow)
-        if draw.initial_speed != 0.0:
+                         storage=storage, slot=slot, tow=self.tow, settle=settle)
+        if settle and draw.initial_speed != 0.0:
             sim.set_speed(draw.initial_speed)
         return sim
 

@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 from ..params import ParameterError
 from ..physics.simulation import Simulation
 from . import task
-from .batch import EpisodeBatch
+from .batch import Begin, EpisodeBatch
 from .spec import GeneratorSnapshot, make_spec, restore, snapshot
 
 ObsArray = npt.NDArray[np.float32]
@@ -172,14 +172,24 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             self.np_randoms[i] = rng
         return rng
 
-    def _begin(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+    def _new_episode(self, i: int, seed: int | None, options: dict[str, Any] | None
+                     ) -> tuple[Begin, tuple[GeneratorSnapshot, dict[str, Any] | None]]:
+        """What begins sub-env ``i``'s next episode (its slot, generator and options, for the batch)
+        and what records its start (for copies), taken before the episode draws anything."""
         rng = self._generator(i, seed)
-        start = (snapshot(rng), copy.deepcopy(options))
-        self.batch.begin(i, rng, options)
+        return (i, rng, options), (snapshot(rng), copy.deepcopy(options))
+
+    def _record(self, i: int, start: tuple[GeneratorSnapshot, dict[str, Any] | None]) -> None:
+        """Sub-env ``i`` has begun the episode that ``start`` records."""
         self._episode_start[i] = start
         self._episode_torques[i] = []
         self._steps[i] = 0
         self._needs_reset[i] = False
+
+    def _begin(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+        begin, start = self._new_episode(i, seed, options)
+        self.batch.begin(*begin)
+        self._record(i, start)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
               ) -> tuple[ObsArray, dict[str, Any]]:
@@ -211,8 +221,10 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 raise ParameterError(f"{len(seeds)} seeds: expected {self.num_envs} (one per sub-env) or one integer")
         if not self._started and len(idx) < self.num_envs:
             raise gym.error.ResetNeeded("the first reset() must reset every sub-env (no reset_mask)")
-        for i in idx:
-            self._begin(int(i), seeds[int(i)], opts or None)
+        news = [self._new_episode(int(i), seeds[int(i)], opts or None) for i in idx]
+        self.batch.begin_many([b for b, _ in news])  # the settling shared among the threads
+        for b, start in news:
+            self._record(b[0], start)
         self._started = True
         return self.batch.obs.copy(), self._infos(np.zeros(self.num_envs, dtype=np.bool_))
 
@@ -231,8 +243,12 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             active = np.flatnonzero(~self._needs_reset)
         else:
             active, resetting = self._all, self._all[:0]
+        news = [self._new_episode(int(i), None, None) for i in resetting]
+        if len(active) or news:  # the resets begun in the same pass as the others' step
+            batch.advance(active, torques[active], [b for b, _ in news])
+        for b, start in news:
+            self._record(b[0], start)
         if len(active):
-            batch.advance(active, torques[active])
             for i in active:
                 self._episode_torques[i].append(torques[i:i + 1])
             self._steps[active] += 1
@@ -243,8 +259,6 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 limit |= self._steps[active] >= self.max_episode_steps
             terminated[active] = term
             truncated[active] = limit & ~term
-        for i in resetting:
-            self._begin(int(i), None, None)
         done = terminated | truncated
         final: tuple[ObsArray, dict[str, Any]] | None = None
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():

@@ -324,6 +324,7 @@ class SimStorage:
         self._c = c_functions()
         self._kernel_states: dict[SimulationParams, KernelState] = {}
         self._advance: Callable[..., None] | None = None
+        self._queue: Callable[..., None] | None = None
         self._advance_args: dict[SimulationParams, tuple[Any, ...]] = {}
         self._last_kernel_state: tuple[SimulationParams, KernelState] | None = None
         self._last_args: tuple[SimulationParams, tuple[Any, ...]] | None = None
@@ -347,6 +348,25 @@ class SimStorage:
         self.suspension[slot] = vehicle.suspension
         self.space_ptr[slot] = vehicle.bind_c_io(self.c_io[slot]) if self._c is not None else 0
 
+    def compiled(self, slots: IntArray) -> bool:
+        """Whether ``slots`` are stepped in compiled code (every one has its C handles): then any
+        number of threads may run :meth:`advance` or :meth:`run_queue` on distinct slots at once."""
+        return self._c is not None and (bool(self.space_ptr.all()) or bool(np.all(self.space_ptr[slots])))
+
+    def _kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
+        """The compiled kernels' arguments after the slots (C entry points, I/O blocks, kernel state)."""
+        last = self._last_args
+        if last is not None and last[0] is params:
+            return last[1]
+        c = self._c
+        assert c is not None
+        found = self._advance_args.get(params)
+        args = found if found is not None else self._advance_args.setdefault(params, (
+            c.each_address, c.step_address, c.get_iterator, c.set_iterator,
+            np.uint64(self.c_io.ctypes.data), self.c_io32, self.space_ptr, self.kernel_state(params)))
+        self._last_args = (params, args)
+        return args
+
     def advance(self, slots: IntArray, n_substeps: int, params: SimulationParams) -> None:
         """Run ``n_substeps`` physics substeps of ``slots``, then read their bodies into :attr:`state`.
 
@@ -354,23 +374,14 @@ class SimStorage:
         substeps) when every slot has its C handles; otherwise from Python through
         each vehicle's batch I/O: the same C calls in the same order, so the same results.
         """
-        ks = self.kernel_state(params)
-        c = self._c
-        if c is not None and (self.space_ptr.all() or bool(np.all(self.space_ptr[slots]))):
+        if self.compiled(slots):
             slots = np.ascontiguousarray(slots, dtype=np.int64)
-            last = self._last_args
-            if last is not None and last[0] is params:
-                args = last[1]
-            else:
-                found = self._advance_args.get(params)
-                args = found if found is not None else self._advance_args.setdefault(params, (
-                    c.each_address, c.step_address, c.get_iterator, c.set_iterator,
-                    np.uint64(self.c_io.ctypes.data), self.c_io32, self.space_ptr, ks))
-                self._last_args = (params, args)
+            args = self._kernel_args(params)
             if self._advance is None:
                 self._advance = specialised(advance_kernel, slots, int(n_substeps), *args)
             self._advance(slots, int(n_substeps), *args)
             return
+        ks = self.kernel_state(params)
         vehicles = [v for v in (self.vehicles[i] for i in slots) if v is not None]
         fetches = [v.fetch for v in vehicles]
         pushes = [v.push_and_step for v in vehicles]
@@ -384,6 +395,26 @@ class SimStorage:
         self.count[slots] += n_substeps
         for v in vehicles:
             v.read_state()
+
+    def run_queue(self, items: IntArray, substeps: IntArray, counter: IntArray, params: SimulationParams) -> None:
+        """Work through a queue: ``substeps[j]`` substeps of slot ``items[j]`` (as :meth:`advance`) for
+        each item ``j`` taken from ``counter[0]`` (an int64 array, incremented per item taken), until
+        none is left.
+
+        With the C handles (:meth:`compiled`) several threads may run the same queue at once
+        (:func:`queue_kernel`: each item is taken once, atomically, with no GIL held);
+        without them, only one thread may.
+        """
+        if self.compiled(items):
+            args = self._kernel_args(params)
+            if self._queue is None:
+                self._queue = specialised(queue_kernel, items, substeps, counter, *args)
+            self._queue(items, substeps, counter, *args)
+            return
+        while counter[0] < items.shape[0]:
+            j = int(counter[0])
+            counter[0] = j + 1
+            self.advance(items[j:j + 1], int(substeps[j]), params)
 
     def kernel_state(self, params: SimulationParams) -> KernelState:
         """The kernels' view of this storage for ``params``: ``substep_kernel(slots, ks)``
@@ -430,8 +461,47 @@ def _call_step_typing(typingctx: Any, fn: Any, space: Any, dt: Any) -> Any:
     return sig, codegen
 
 
+def _take_typing(typingctx: Any, counter: Any) -> Any:
+    """The next item of a work queue: ``counter[0]``, incremented by one in the same atomic
+    instruction, so that threads sharing ``counter`` (an int64 array) never take the same item."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+    sig = types.int64(counter)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        return builder.atomic_rmw("add", ary.data, ir.Constant(ir.IntType(64), 1), "monotonic")
+
+    return sig, codegen
+
+
 _call_each: Any = intrinsic(_call_each_typing)
 _call_step: Any = intrinsic(_call_step_typing)
+_take: Any = intrinsic(_take_typing)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _advance_slot(e: int, n_substeps: int, each: np.uint64, step: np.uint64, get_iterator: np.uint64,
+                  set_iterator: np.uint64, c_io_base: np.uint64, c_io32: npt.NDArray[np.int32],
+                  space_ptr: npt.NDArray[np.uint64], ks: KernelState) -> None:
+    """``n_substeps`` whole physics substeps of slot ``e``, pymunk included (see :func:`advance_kernel`)."""
+    words = c_io32.shape[1] // 2
+    dt = ks.kp[K_DT]
+    space = space_ptr[e]
+    block = c_io_base + np.uint64(8 * words * e)
+    read_data = block + np.uint64(8 * C_READ_DATA)
+    write_data = block + np.uint64(8 * C_WRITE_DATA)
+    for _ in range(n_substeps):
+        c_io32[e, C_READ_NUM] = 0
+        _call_each(each, space, get_iterator, read_data)
+        substep_slot(e, ks)
+        c_io32[e, C_WRITE_NUM] = 0
+        _call_each(each, space, set_iterator, write_data)
+        _call_step(step, space, dt)
+    ks.substep_count[e] += n_substeps
+    c_io32[e, C_READ_NUM] = 0
+    _call_each(each, space, get_iterator, read_data)
+    unpack_state(ks.raw_in[e], ks.native_row[e], ks.io_layout[e], ks.state[e])
 
 
 @nb.njit(cache=True, nogil=True)
@@ -448,22 +518,27 @@ def advance_kernel(slots: IntArray, n_substeps: int, each: np.uint64, step: np.u
     slot's ``cpSpace`` address.
     """
     ks = unmanaged(ks)  # no reference counting in the loops below (the storage outlives this call)
-    words = c_io32.shape[1] // 2
-    dt = ks.kp[K_DT]
     for j in range(slots.shape[0]):
-        e = slots[j]
-        space = space_ptr[e]
-        block = c_io_base + np.uint64(8 * words * e)
-        read_data = block + np.uint64(8 * C_READ_DATA)
-        write_data = block + np.uint64(8 * C_WRITE_DATA)
-        for _ in range(n_substeps):
-            c_io32[e, C_READ_NUM] = 0
-            _call_each(each, space, get_iterator, read_data)
-            substep_slot(e, ks)
-            c_io32[e, C_WRITE_NUM] = 0
-            _call_each(each, space, set_iterator, write_data)
-            _call_step(step, space, dt)
-        ks.substep_count[e] += n_substeps
-        c_io32[e, C_READ_NUM] = 0
-        _call_each(each, space, get_iterator, read_data)
-        unpack_state(ks.raw_in[e], ks.native_row[e], ks.io_layout[e], ks.state[e])
+        _advance_slot(slots[j], n_substeps, each, step, get_iterator, set_iterator, c_io_base, c_io32, space_ptr,
+                      ks)
+
+
+@nb.njit(cache=True, nogil=True)
+def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, each: np.uint64, step: np.uint64,
+                 get_iterator: np.uint64, set_iterator: np.uint64, c_io_base: np.uint64,
+                 c_io32: npt.NDArray[np.int32], space_ptr: npt.NDArray[np.uint64], ks: KernelState) -> None:
+    """:func:`advance_kernel` of a work queue: ``substeps[j]`` substeps of slot ``items[j]`` for each
+    item ``j`` this thread takes (``counter[0]``, atomically), until none is left.
+
+    Any number of threads may run it on the same queue at once: each item is taken by
+    exactly one, and the slots never interact, so the results do not depend on which
+    thread takes which item, or in what order.
+    """
+    ks = unmanaged(ks)
+    n = items.shape[0]
+    while True:
+        j = _take(counter)
+        if j >= n:
+            break
+        _advance_slot(items[j], substeps[j], each, step, get_iterator, set_iterator, c_io_base, c_io32,
+                      space_ptr, ks)

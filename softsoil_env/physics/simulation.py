@@ -187,11 +187,16 @@ class Simulation:
             first of the terrains a mixed course was drawn from).
         storage, slot: Place the kernel arrays in row ``slot`` of a shared
             :class:`SimStorage` (for batches); default a storage of its own.
+        tow: The towed load on the drawbar (default none).
+        settle: Settle the vehicle here (:meth:`reset`); ``False`` places it and leaves
+            its :attr:`settle_substeps` to the caller, who runs them on the slot
+            (:meth:`SimStorage.advance <softsoil_env.physics.backend.SimStorage.advance>`, in any
+            thread) and then calls :meth:`finish_reset`: the same episode, bit for bit.
     """
 
     def __init__(self, vehicle: VehicleParams, course: Course, params: SimulationParams | None = None,
                  inflation_pressure: float | None = None, storage: SimStorage | None = None,
-                 slot: int = 0, tow: TowParams | None = None) -> None:
+                 slot: int = 0, tow: TowParams | None = None, settle: bool = True) -> None:
         self.vehicle_params = vehicle
         self.course = course
         self.params = params or SimulationParams()
@@ -256,9 +261,19 @@ class Simulation:
         sc[SC_TOW_HITCH_X] = -self.tow.hitch_behind
         sc[SC_TOW_HITCH_Y] = -self.tow.hitch_below
         self.vehicle: Vehicle
-        self.reset()
+        #: Settling substeps left to run before :meth:`finish_reset` (``settle=False``).
+        self.settle_substeps = 0
+        if settle:
+            self.reset()
+        else:
+            self.settle_substeps = self.begin_reset()
 
     # ------------------------------------------------------------------ lifecycle
+
+    @property
+    def slots(self) -> npt.NDArray[np.int64]:
+        """The simulation's storage slot as a one-entry int64 array (what the storage's calls take)."""
+        return self._slots
 
     @property
     def time(self) -> float:
@@ -286,6 +301,15 @@ class Simulation:
                 (wheels free rolling).
             settle: Place the vehicle at static equilibrium and run the settling phase.
         """
+        n = self.begin_reset(settle)
+        if n > 0:
+            self.storage.advance(self._slots, n, self.params)
+        self.finish_reset(initial_speed, settle)
+
+    def begin_reset(self, settle: bool = True) -> int:
+        """The first part of :meth:`reset`, up to the settling: virgin soil, the vehicle restored
+        and (with ``settle``) placed at its static equilibrium. Returns the settling substeps to
+        run on the slot before :meth:`finish_reset` (0 without ``settle``)."""
         p = self.params
         s = self.storage
         i = self.slot
@@ -310,11 +334,16 @@ class Simulation:
         self.out[:] = 0.0
         self.extra[:] = 0.0
         self.drive_torque[:] = 0.0
+        if not settle:
+            return 0
+        self._place_on_soil()
+        return max(round(p.settle_time / p.physics_dt), 0)
+
+    def finish_reset(self, initial_speed: float = 0.0, settle: bool = True) -> None:
+        """The last part of :meth:`reset`, after the settling substeps: the settled state checked
+        (with ``settle``), the clock, the energy and the towed work zeroed, the initial speed given."""
+        self.settle_substeps = 0
         if settle:
-            self._place_on_soil()
-            n = round(p.settle_time / p.physics_dt)
-            if n > 0:
-                s.advance(self._slots, n, p)
             self._check_settled()
         self.storage.count[self.slot] = 0
         self._scalars[SC_ENERGY] = 0.0
