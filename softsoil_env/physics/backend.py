@@ -480,7 +480,7 @@ _call_step: Any = intrinsic(_call_step_typing)
 _take: Any = intrinsic(_take_typing)
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
+@nb.njit(cache=True, nogil=True)
 def _advance_slot(e: int, n_substeps: int, each: np.uint64, step: np.uint64, get_iterator: np.uint64,
                   set_iterator: np.uint64, c_io_base: np.uint64, c_io32: npt.NDArray[np.int32],
                   space_ptr: npt.NDArray[np.uint64], ks: KernelState) -> None:

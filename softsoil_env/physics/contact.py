@@ -253,8 +253,14 @@ def spring_geometry(hull: FloatArray, wheel: FloatArray, susp: FloatArray
                     ) -> tuple[float, float, float, float, float, float]:
     """Anchor offset from the hull CG (rx, ry) [m], unit vector anchor -> wheel (nx, ny),
     length [m] and lengthening rate [m/s] of one suspension spring (``susp``: its ``S_*`` row)."""
-    c = math.cos(hull[B_ANGLE])
-    s = math.sin(hull[B_ANGLE])
+    return _spring_geometry(hull, math.cos(hull[B_ANGLE]), math.sin(hull[B_ANGLE]), wheel, susp)
+
+
+@nb.njit(cache=True, inline="always")
+def _spring_geometry(hull: FloatArray, c: float, s: float, wheel: FloatArray, susp: FloatArray
+                     ) -> tuple[float, float, float, float, float, float]:
+    """:func:`spring_geometry` with the cosine ``c`` and sine ``s`` of the hull's pitch given (the
+    same for every spring of a substep)."""
     rx = c * susp[S_X] - s * susp[S_Y]
     ry = s * susp[S_X] + c * susp[S_Y]
     dx = wheel[B_X] - (hull[B_X] + rx)
@@ -329,7 +335,7 @@ def wheel_soil_step(e: int, ks: KernelState) -> None:
         o = out[w]
         r = tire[w, st.R_RADIUS]
         # Entry point ahead of and behind the centre, at least one cell away.
-        reach = max(r * math.sin(o[st.O_THETA1]), cell_size)
+        reach = max(o[st.O_REACH], cell_size)  # r sin(theta_1) of the last substep
         c_raw = math.floor((x - origin) / cell_size)
         cf_raw = math.floor((x + reach - origin) / cell_size)
         cb_raw = math.floor((x - reach - origin) / cell_size)
@@ -385,7 +391,7 @@ def wheel_soil_step(e: int, ks: KernelState) -> None:
         kappa = ter[st.T_DIG]
         if kappa > 0.0 or ws[WS_DIG] > base:
             slip_speed = abs(spin * r_eff - vx) if contact else 0.0
-            ws[WS_DIG] = st.advance_dig(ws[WS_DIG], base, slip_speed, vx, st.contact_length(o, r), kappa, dt)
+            ws[WS_DIG] = st.advance_dig(ws[WS_DIG], base, slip_speed, vx, o[st.O_LENGTH], kappa, dt)
         fade_v = math.tanh(vx / fade_speed)
         f_r = st.hysteresis_coefficient(o[st.O_DEFLECTION], tire[w])
         hyst = f_r * o[st.O_LOAD] * r * math.tanh(spin * r / fade_speed)
@@ -509,9 +515,11 @@ def substep_slot(e: int, ks: KernelState) -> None:
     hfx -= sc[SC_DRAG] * hull[B_VX] * abs(hull[B_VX])  # aerodynamic drag (Wong ch. 3), still air
     loaded = sc[SC_LOADS] > 0.0
     energy = 0.0
+    cos_pitch = math.cos(hull[B_ANGLE])
+    sin_pitch = math.sin(hull[B_ANGLE])
     for w in range(N_WHEELS):
         susp = suspension[w]
-        rx, ry, nx, ny, length, rate = spring_geometry(hull, state[FIRST_WHEEL + w], susp)
+        rx, ry, nx, ny, length, rate = _spring_geometry(hull, cos_pitch, sin_pitch, state[FIRST_WHEEL + w], susp)
         fs = susp[S_K] * (susp[S_REST] - length) - susp[S_C] * rate  # > 0 pushes hull and wheel apart
         f = force[w]
         k = nr[FIRST_WHEEL + w] * stride

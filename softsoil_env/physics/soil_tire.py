@@ -48,8 +48,9 @@ TIRE_COLUMNS = 14
 
 # Column layout of the output table.
 (O_LOAD, O_RESISTANCE, O_THRUST, O_DRAWBAR, O_TORQUE, O_SINKAGE, O_DEFLECTION, O_DEPTH,
- O_RUT, O_THETA1, O_THETA2, O_THETAC, O_PEAK_PRESSURE, O_MODE, O_RADIUS_EFF, O_BULLDOZING, O_SHIFT) = range(17)
-OUT_COLUMNS = 17
+ O_RUT, O_THETA1, O_THETA2, O_THETAC, O_PEAK_PRESSURE, O_MODE, O_RADIUS_EFF, O_BULLDOZING, O_SHIFT,
+ O_LENGTH, O_REACH) = range(19)
+OUT_COLUMNS = 19
 
 MODE_NONE, MODE_RIGID, MODE_ELASTIC = 0, 1, 2
 MODE_NAMES = {MODE_NONE: "airborne", MODE_RIGID: "rigid", MODE_ELASTIC: "elastic"}
@@ -450,6 +451,7 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     a = theta_1 - theta_c
     e = theta_2 - theta_c
     l_ab = 2.0 * r * math.sin(theta_c)
+    cos_c = math.cos(theta_c)  # beside its sine: the two in one call
     r_eff = r - deflection
 
     # Ramp moments: int (theta_end - theta)/span * {cos, sin}(theta) over [theta_c, theta_end].
@@ -497,7 +499,7 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     load = b * r * (p_m * c_bc + tau_b * s_bc) + b * r * (p_m * c_ad - tau_a * s_ad) + p_m * b * l_ab  # eq. (1)
     resistance = r * b * p_m * (s_bc - s_ad)  # eq. (2)
     thrust = r * b * (tau_b * c_bc + tau_a * c_ad) + b * flat_shear  # eq. (3)
-    torque = b * r * r * 0.5 * (tau_b * a + tau_a * e) + b * r * math.cos(theta_c) * flat_shear  # eq. (5)
+    torque = b * r * r * 0.5 * (tau_b * a + tau_a * e) + b * r * cos_c * flat_shear  # eq. (5)
     # Bulldozing of the soil ahead of the sunk wheel (Bekker; Wong ch. 2).
     z_b = max(sinkage, 0.0)
     bulldozing = b * (terrain[T_BULL_C] * z_b + terrain[T_BULL_G] * z_b * z_b)
@@ -520,6 +522,9 @@ def wheel_point(h: float, s: float, z_u: float, slip: float, terrain: FloatArray
     out[O_MODE] = mode
     out[O_RADIUS_EFF] = r_eff
     out[O_BULLDOZING] = bulldozing
+    # From the sines at hand: the contact's horizontal length (contact_length) and the entry point's reach.
+    out[O_LENGTH] = r * (math.sin(theta_1) + math.sin(theta_2))
+    out[O_REACH] = r * math.sin(theta_1)
 
 
 @nb.njit(cache=True, inline="always")
@@ -584,7 +589,8 @@ def unloaded_slip(slip: float, rolling_radius: float, radius: float) -> float:
 
 @nb.njit(cache=True)
 def contact_length(out: FloatArray, radius: float) -> float:
-    """Horizontal length of the contact [m]: ``r (sin theta_1 + sin theta_2)`` (flat portion included)."""
+    """Horizontal length of the contact [m]: ``r (sin theta_1 + sin theta_2)`` (flat portion included;
+    :func:`wheel_point` writes the same as ``O_LENGTH``)."""
     return radius * (math.sin(out[O_THETA1]) + math.sin(out[O_THETA2]))
 
 
