@@ -73,6 +73,12 @@ MEMORY_FIELDS = 2
 BELLY_STRIP = 2
 MEMORY_TRACKS = 3
 
+# Fields of a chipmunk body that the compiled step reads and writes in place (SimStorage.body_fields:
+# each one's byte offset in the C struct): the transform's a, b, c, d, tx and ty (from which chipmunk
+# computes the position), velocity x and y, angle, angular velocity, force x and y, torque.
+BF_TA, BF_TB, BF_TC, BF_TD, BF_TX, BF_TY, BF_VX, BF_VY, BF_ANGLE, BF_SPIN, BF_FX, BF_FY, BF_TORQUE = range(13)
+BODY_FIELDS = 13
+
 # Columns of a vehicle's pymunk I/O layout (Vehicle.io_layout): read stride and the offsets
 # of position, velocity, angle and spin in a read record; write stride and the offsets of
 # force and torque in a write record.

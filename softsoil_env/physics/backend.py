@@ -16,7 +16,9 @@ order, so the results are the same.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import ctypes
+import math
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 import numba as nb
@@ -29,8 +31,30 @@ from numba import types
 from numba.extending import intrinsic
 
 from ..layout import (
+    BF_ANGLE,
+    BF_FX,
+    BF_FY,
+    BF_SPIN,
+    BF_TA,
+    BF_TB,
+    BF_TC,
+    BF_TD,
+    BF_TORQUE,
+    BF_TX,
+    BF_TY,
+    BF_VX,
+    BF_VY,
     BODY_COLUMNS,
+    BODY_FIELDS,
+    IO_ANGLE,
     IO_COLUMNS,
+    IO_FORCE,
+    IO_IN_STRIDE,
+    IO_OUT_STRIDE,
+    IO_POSITION,
+    IO_SPIN,
+    IO_TORQUE,
+    IO_VELOCITY,
     K_DT,
     M_COMPACTION,
     M_EXCAVATION,
@@ -50,6 +74,7 @@ from .contact import KernelState, kernel_params, substep_kernel, substep_slot, u
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+UIntArray = npt.NDArray[np.uint64]
 
 #: Spare floats past the read records, so that pymunk never needs to grow the buffer.
 _READ_SPARE = 64
@@ -149,6 +174,84 @@ def renew_grooves(space: pymunk.Space, grooves: list[pymunk.GrooveJoint],
         lib.cpConstraintSetUserData(c, g._data_handle)
         lib.cpSpaceAddConstraint(space._space, c)
     return True
+
+
+#: Bytes of a chipmunk body searched for its fields (they lie in its first 184 in chipmunk 7).
+_BODY_SCAN_BYTES = 256
+_BODY_FIELDS: list[UIntArray | None] = []
+
+
+def body_address(body: pymunk.Body) -> int:
+    """The address of ``body``'s chipmunk struct (0: not available in this pymunk)."""
+    try:
+        return int(pb.ffi.cast("uintptr_t", body._body))
+    except (AttributeError, TypeError):  # pragma: no cover - another pymunk build
+        return 0
+
+
+def body_fields() -> UIntArray | None:
+    """The byte offsets of the ``BF_*`` fields in chipmunk's body struct (found once), or ``None``.
+
+    pymunk does not publish the struct, so the fields are found on a scratch body: values
+    set through pymunk's API are looked up in its memory (each must be found exactly once,
+    the transform as its six entries in a row), then a second set of values is read back at
+    the offsets found, and a force and torque written there are read through the API; any
+    mismatch and nothing is used (``None``). With the offsets, :func:`queue_kernel` reads and
+    writes the bodies in place, with chipmunk's getters' arithmetic (:func:`read_bodies`).
+    """
+    if not _BODY_FIELDS:
+        try:
+            _BODY_FIELDS.append(_find_body_fields())
+        except (AttributeError, TypeError, ValueError, OSError):  # pragma: no cover - another pymunk build
+            _BODY_FIELDS.append(None)
+    return _BODY_FIELDS[0]
+
+
+def _set_body(body: pymunk.Body, values: Sequence[float]) -> None:
+    angle, x, y, vx, vy, w, fx, fy, t = values
+    body.angle = angle
+    body.position = (x, y)
+    body.velocity = (vx, vy)
+    body.angular_velocity = w
+    body.force = (fx, fy)
+    body.torque = t
+
+
+def _find_body_fields() -> UIntArray | None:
+    """:func:`body_fields`, searched for."""
+    body = pymunk.Body(7.25, 3.5)
+    _set_body(body, (0.3, 1234.5678125, -876.54321875, 31.25, -17.0625, 5.4375, 111.5, -222.75, 333.125))
+    address = body_address(body)
+    if address == 0 or math.isinf(pymunk.Space().sleep_time_threshold) is False:
+        return None  # pragma: no cover - another pymunk build, or sleeping bodies (the setters wake them)
+    words = np.frombuffer(ctypes.string_at(address, _BODY_SCAN_BYTES), dtype=np.float64)
+
+    def at(*values: float) -> int:
+        hits = [i for i in range(len(words) - len(values) + 1)
+                if all(words[i + k] == v for k, v in enumerate(values))]
+        if len(hits) != 1:
+            raise ValueError(f"body fields {values}: found at {hits}")
+        return 8 * hits[0]
+
+    rot, pos = body.rotation_vector, body.position
+    t = at(rot.x, rot.y, -rot.y, rot.x, pos.x, pos.y)
+    fields = np.zeros(BODY_FIELDS, dtype=np.uint64)
+    for k, f in enumerate((BF_TA, BF_TB, BF_TC, BF_TD, BF_TX, BF_TY)):
+        fields[f] = t + 8 * k
+    v = at(body.velocity.x, body.velocity.y)
+    f = at(body.force.x, body.force.y)
+    fields[BF_VX], fields[BF_VY] = v, v + 8
+    fields[BF_ANGLE], fields[BF_SPIN], fields[BF_TORQUE] = at(body.angle), at(body.angular_velocity), at(body.torque)
+    fields[BF_FX], fields[BF_FY] = f, f + 8
+    # A second set of values, read at the offsets found with the getters' arithmetic; a force and torque written.
+    _set_body(body, (-1.1, -55.5, 0.1875, -2.5, 7.75, -0.0625, 9.5, 8.25, -7.125))
+    read = np.zeros(6)
+    _body_record(np.uint64(address), fields, read)
+    expected = (body.position.x, body.position.y, body.angle, body.velocity.x, body.velocity.y, body.angular_velocity)
+    _write_force(np.uint64(address), fields, 41.5, -42.25, 43.125)
+    if tuple(read) != expected or (body.force.x, body.force.y, body.torque) != (41.5, -42.25, 43.125):
+        return None  # pragma: no cover - another struct layout
+    return fields
 
 
 def fast_io(space: pymunk.Space, flags_read: pb.BodyFields, read_buf: pb.Buffer, flags_write: pb.BodyFields,
@@ -267,6 +370,9 @@ class SlotVehicle(Protocol):
     def bind_c_io(self, block: IntArray) -> int:
         """Lay out the C I/O structs in ``block``; the ``cpSpace`` address (0: not available)."""
 
+    def body_pointers(self) -> UIntArray:
+        """The chipmunk address of each body (hull, then wheels; 0: not available)."""
+
     def fetch(self) -> None:
         """pymunk's batch read into the vehicle's read records."""
 
@@ -319,9 +425,16 @@ class SimStorage:
         #: Each slot's C I/O block and cpSpace address (0: step it from Python).
         self.c_io = np.zeros((n, C_IO_WORDS), dtype=np.int64)
         self.c_io32 = self.c_io.view(np.int32)
-        self.space_ptr = np.zeros(n, dtype=np.uint64)
-        self.vehicles: list[SlotVehicle | None] = [None] * n
         self._c = c_functions()
+        self.space_ptr = np.zeros(n, dtype=np.uint64)
+        #: Each slot's chipmunk body addresses (body order) and whether the compiled step reads
+        #: and writes them in place (1; :func:`body_fields`, checked per vehicle in :meth:`bind`).
+        self.body_ptr = np.zeros((n, N_BODIES), dtype=np.uint64)
+        self.in_place = np.zeros(n, dtype=np.int64)
+        fields = body_fields() if self._c is not None else None
+        self._fields = fields if fields is not None else np.zeros(BODY_FIELDS, dtype=np.uint64)
+        self._fields_found = fields is not None
+        self.vehicles: list[SlotVehicle | None] = [None] * n
         self._kernel_states: dict[SimulationParams, KernelState] = {}
         self._advance: Callable[..., None] | None = None
         self._queue: Callable[..., None] | None = None
@@ -341,12 +454,27 @@ class SimStorage:
         return self.memory[:, :, :, M_EXCAVATION]
 
     def bind(self, slot: int, vehicle: SlotVehicle) -> None:
-        """Make ``vehicle`` (built on this slot's I/O rows) the one slot ``slot`` steps."""
+        """Make ``vehicle`` (built on this slot's I/O rows) the one slot ``slot`` steps.
+
+        Its bodies are read and written in place (:attr:`in_place`) when the field offsets were
+        found (:func:`body_fields`) and reading its bodies that way gives what pymunk's batch
+        read gives, bit for bit.
+        """
         self.vehicles[slot] = vehicle
         self.native_row[slot] = vehicle.native_row
         self.io_layout[slot] = vehicle.io_layout
         self.suspension[slot] = vehicle.suspension
         self.space_ptr[slot] = vehicle.bind_c_io(self.c_io[slot]) if self._c is not None else 0
+        self.in_place[slot] = 0
+        if not self._fields_found or self.space_ptr[slot] == 0:
+            return
+        self.body_ptr[slot] = vehicle.body_pointers()
+        if not self.body_ptr[slot].all():
+            return  # pragma: no cover - another pymunk build
+        vehicle.fetch()
+        reference = self.raw_in[slot].copy()
+        read_bodies(self.body_ptr[slot], self._fields, self.raw_in[slot], self.native_row[slot], self.io_layout[slot])
+        self.in_place[slot] = int(np.array_equal(reference.view(np.int64), self.raw_in[slot].view(np.int64)))
 
     def compiled(self, slots: IntArray) -> bool:
         """Whether ``slots`` are stepped in compiled code (every one has its C handles): then any
@@ -362,8 +490,8 @@ class SimStorage:
         assert c is not None
         found = self._advance_args.get(params)
         args = found if found is not None else self._advance_args.setdefault(params, (
-            c.each_address, c.step_address, c.get_iterator, c.set_iterator,
-            np.uint64(self.c_io.ctypes.data), self.c_io32, self.space_ptr, self.kernel_state(params)))
+            c.each_address, c.step_address, c.get_iterator, c.set_iterator, np.uint64(self.c_io.ctypes.data),
+            self.c_io32, self.space_ptr, self.body_ptr, self._fields, self.in_place, self.kernel_state(params)))
         self._last_args = (params, args)
         return args
 
@@ -475,15 +603,96 @@ def _take_typing(typingctx: Any, counter: Any) -> Any:
     return sig, codegen
 
 
+def _load_typing(typingctx: Any, address: Any) -> Any:
+    """The double at ``address`` (``uint64``): a field of a chipmunk struct, read in place."""
+    sig = types.float64(types.uint64)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        return builder.load(builder.inttoptr(args[0], ir.DoubleType().as_pointer()), align=8)
+
+    return sig, codegen
+
+
+def _store_typing(typingctx: Any, address: Any, value: Any) -> Any:
+    """Write the double ``value`` at ``address`` (``uint64``): a field of a chipmunk struct, in place."""
+    sig = types.void(types.uint64, types.float64)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        builder.store(args[1], builder.inttoptr(args[0], ir.DoubleType().as_pointer()), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
 _call_each: Any = intrinsic(_call_each_typing)
 _call_step: Any = intrinsic(_call_step_typing)
 _take: Any = intrinsic(_take_typing)
+_load: Any = intrinsic(_load_typing)
+_store: Any = intrinsic(_store_typing)
+
+
+@nb.njit(cache=True, nogil=True)
+def _body_record(address: np.uint64, fields: UIntArray, out: FloatArray) -> None:
+    """Position x and y, angle, velocity x and y and angular velocity of the chipmunk body at
+    ``address`` into ``out``, as chipmunk's getters compute them: the position is the transform
+    applied to the origin (``a 0 + c 0 + tx``, ``b 0 + d 0 + ty``), bit for bit."""
+    out[0] = _load(address + fields[BF_TA]) * 0.0 + _load(address + fields[BF_TC]) * 0.0 \
+        + _load(address + fields[BF_TX])
+    out[1] = _load(address + fields[BF_TB]) * 0.0 + _load(address + fields[BF_TD]) * 0.0 \
+        + _load(address + fields[BF_TY])
+    out[2] = _load(address + fields[BF_ANGLE])
+    out[3] = _load(address + fields[BF_VX])
+    out[4] = _load(address + fields[BF_VY])
+    out[5] = _load(address + fields[BF_SPIN])
+
+
+@nb.njit(cache=True, nogil=True)
+def _write_force(address: np.uint64, fields: UIntArray, fx: float, fy: float, torque: float) -> None:
+    """Set the force [N] and torque [N m] of the chipmunk body at ``address``, as ``cpBodySetForce``
+    and ``cpBodySetTorque`` do (their wake-up of a sleeping body aside: the spaces never sleep)."""
+    _store(address + fields[BF_FX], fx)
+    _store(address + fields[BF_FY], fy)
+    _store(address + fields[BF_TORQUE], torque)
+
+
+@nb.njit(cache=True, nogil=True)
+def read_bodies(body_ptr: UIntArray, fields: UIntArray, raw: FloatArray, native_row: IntArray,
+                layout: IntArray) -> None:
+    """A vehicle's bodies (addresses ``body_ptr``, in body order) read in place into its read records
+    ``raw``, as pymunk's batch read writes them: the getters' arithmetic, in native order
+    (``native_row``, the ``IO_*`` ``layout``)."""
+    stride = layout[IO_IN_STRIDE]
+    for i in range(native_row.shape[0]):
+        a = body_ptr[i]
+        k = native_row[i] * stride
+        raw[k + layout[IO_POSITION]] = _load(a + fields[BF_TA]) * 0.0 + _load(a + fields[BF_TC]) * 0.0 \
+            + _load(a + fields[BF_TX])
+        raw[k + layout[IO_POSITION] + 1] = _load(a + fields[BF_TB]) * 0.0 + _load(a + fields[BF_TD]) * 0.0 \
+            + _load(a + fields[BF_TY])
+        raw[k + layout[IO_ANGLE]] = _load(a + fields[BF_ANGLE])
+        raw[k + layout[IO_VELOCITY]] = _load(a + fields[BF_VX])
+        raw[k + layout[IO_VELOCITY] + 1] = _load(a + fields[BF_VY])
+        raw[k + layout[IO_SPIN]] = _load(a + fields[BF_SPIN])
+
+
+@nb.njit(cache=True, nogil=True)
+def write_forces(body_ptr: UIntArray, fields: UIntArray, raw: FloatArray, native_row: IntArray,
+                 layout: IntArray) -> None:
+    """A vehicle's write records ``raw`` (forces and torques, native order) set on its bodies in
+    place, as pymunk's batch write sets them."""
+    stride = layout[IO_OUT_STRIDE]
+    fo = layout[IO_FORCE]
+    to = layout[IO_TORQUE]
+    for i in range(native_row.shape[0]):
+        k = native_row[i] * stride
+        _write_force(body_ptr[i], fields, raw[k + fo], raw[k + fo + 1], raw[k + to])
 
 
 @nb.njit(cache=True, nogil=True)
 def _advance_slot(e: int, n_substeps: int, each: np.uint64, step: np.uint64, get_iterator: np.uint64,
                   set_iterator: np.uint64, c_io_base: np.uint64, c_io32: npt.NDArray[np.int32],
-                  space_ptr: npt.NDArray[np.uint64], ks: KernelState) -> None:
+                  space_ptr: UIntArray, body_ptr: UIntArray, fields: UIntArray, in_place: IntArray,
+                  ks: KernelState) -> None:
     """``n_substeps`` whole physics substeps of slot ``e``, pymunk included (see :func:`advance_kernel`)."""
     words = c_io32.shape[1] // 2
     dt = ks.kp[K_DT]
@@ -491,23 +700,39 @@ def _advance_slot(e: int, n_substeps: int, each: np.uint64, step: np.uint64, get
     block = c_io_base + np.uint64(8 * words * e)
     read_data = block + np.uint64(8 * C_READ_DATA)
     write_data = block + np.uint64(8 * C_WRITE_DATA)
+    direct = in_place[e] != 0
+    ptrs = body_ptr[e]
+    raw_in = ks.raw_in[e]
+    raw_out = ks.raw_out[e]
+    native_row = ks.native_row[e]
+    layout = ks.io_layout[e]
     for _ in range(n_substeps):
-        c_io32[e, C_READ_NUM] = 0
-        _call_each(each, space, get_iterator, read_data)
+        if direct:
+            read_bodies(ptrs, fields, raw_in, native_row, layout)
+        else:
+            c_io32[e, C_READ_NUM] = 0
+            _call_each(each, space, get_iterator, read_data)
         substep_slot(e, ks)
-        c_io32[e, C_WRITE_NUM] = 0
-        _call_each(each, space, set_iterator, write_data)
+        if direct:
+            write_forces(ptrs, fields, raw_out, native_row, layout)
+        else:
+            c_io32[e, C_WRITE_NUM] = 0
+            _call_each(each, space, set_iterator, write_data)
         _call_step(step, space, dt)
     ks.substep_count[e] += n_substeps
-    c_io32[e, C_READ_NUM] = 0
-    _call_each(each, space, get_iterator, read_data)
-    unpack_state(ks.raw_in[e], ks.native_row[e], ks.io_layout[e], ks.state[e])
+    if direct:
+        read_bodies(ptrs, fields, raw_in, native_row, layout)
+    else:
+        c_io32[e, C_READ_NUM] = 0
+        _call_each(each, space, get_iterator, read_data)
+    unpack_state(raw_in, native_row, layout, ks.state[e])
 
 
 @nb.njit(cache=True, nogil=True)
 def advance_kernel(slots: IntArray, n_substeps: int, each: np.uint64, step: np.uint64, get_iterator: np.uint64,
                    set_iterator: np.uint64, c_io_base: np.uint64, c_io32: npt.NDArray[np.int32],
-                   space_ptr: npt.NDArray[np.uint64], ks: KernelState) -> None:
+                   space_ptr: UIntArray, body_ptr: UIntArray, fields: UIntArray, in_place: IntArray,
+                   ks: KernelState) -> None:
     """``n_substeps`` whole physics substeps of every slot, pymunk included, in compiled code.
 
     Per slot and substep: pymunk's batch read (``cpSpaceEachBody`` with the read
@@ -515,18 +740,21 @@ def advance_kernel(slots: IntArray, n_substeps: int, each: np.uint64, step: np.u
     batch write (the write iterator, from ``ks.raw_out``) and ``cpSpaceStep``; then a
     last read, unpacked into ``ks.state``. The C structs the iterators use live in the
     slot's C I/O block (:func:`bind_c_io`) at ``c_io_base``; ``space_ptr`` holds each
-    slot's ``cpSpace`` address.
+    slot's ``cpSpace`` address. A slot whose ``in_place`` flag is set reads and writes its
+    bodies in place instead (:func:`read_bodies`, :func:`write_forces`, at ``body_ptr`` and the
+    field offsets ``fields``): the same values, without the iterators' calls.
     """
     ks = unmanaged(ks)  # no reference counting in the loops below (the storage outlives this call)
     for j in range(slots.shape[0]):
         _advance_slot(slots[j], n_substeps, each, step, get_iterator, set_iterator, c_io_base, c_io32, space_ptr,
-                      ks)
+                      body_ptr, fields, in_place, ks)
 
 
 @nb.njit(cache=True, nogil=True)
 def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, each: np.uint64, step: np.uint64,
                  get_iterator: np.uint64, set_iterator: np.uint64, c_io_base: np.uint64,
-                 c_io32: npt.NDArray[np.int32], space_ptr: npt.NDArray[np.uint64], ks: KernelState) -> None:
+                 c_io32: npt.NDArray[np.int32], space_ptr: UIntArray, body_ptr: UIntArray, fields: UIntArray,
+                 in_place: IntArray, ks: KernelState) -> None:
     """:func:`advance_kernel` of a work queue: ``substeps[j]`` substeps of slot ``items[j]`` for each
     item ``j`` this thread takes (``counter[0]``, atomically), until none is left.
 
@@ -541,4 +769,4 @@ def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, each: n
         if j >= n:
             break
         _advance_slot(items[j], substeps[j], each, step, get_iterator, set_iterator, c_io_base, c_io32,
-                      space_ptr, ks)
+                      space_ptr, body_ptr, fields, in_place, ks)

@@ -55,7 +55,7 @@ from ..layout import (
     SUSPENSION_COLUMNS,
 )
 from ..params import G, ParameterError, VehicleParams
-from .backend import bind_c_io, fast_io, io_sizes, renew_grooves
+from .backend import bind_c_io, body_address, fast_io, io_sizes, renew_grooves
 from .contact import pack_state, spring_geometry, unpack_state
 
 
@@ -235,6 +235,11 @@ class Vehicle:
         :func:`~softsoil_env.physics.backend.bind_c_io`."""
         return bind_c_io(self.space, self._flags_read, self.raw_in, self._flags_write, self._write_buf, self.raw_out,
                          block)
+
+    def body_pointers(self) -> npt.NDArray[np.uint64]:
+        """The address of each body's chipmunk struct, hull then wheels (0: not available), for the
+        compiled step that reads and writes them in place (:class:`~softsoil_env.physics.backend.SimStorage`)."""
+        return np.array([body_address(b) for b in self.bodies], dtype=np.uint64)
 
     def fetch(self) -> None:
         """Copy every body's position, velocity, angle and spin into :attr:`raw_in`."""
