@@ -240,9 +240,9 @@ class EpisodeBatch:
 
         The slots' substeps are a queue of work that :attr:`threads` threads share
         (:meth:`SimStorage.run_queue <softsoil_env.physics.backend.SimStorage.run_queue>`,
-        from :data:`PARALLEL_MIN_SLOTS` slots up), this one among them: it first draws and
-        places the new episodes (Python, while the other threads step the others) and settles
-        them, then takes from the queue what is left. pymunk's C step and the compiled kernel
+        from :data:`PARALLEL_MIN_SLOTS` slots up), this one among them: it first begins the
+        new episodes (drawn and placed in Python, settled in compiled code, while the other
+        threads step the others), then takes from the queue what is left. pymunk's C step and the compiled kernel
         release the GIL, and the episodes never interact, so the results are those of one thread.
         """
         s = self.storage
@@ -252,42 +252,56 @@ class EpisodeBatch:
             _inflate(slots, torques[:, N_WHEELS:],
                      self.spec.inflation_rate * self.params.control_dt, self.pressure, s.tire_table, s.scalars,
                      self._base_top_speed, self._speed_limits)
-        pending: list[tuple[Simulation, EpisodeDraw]] = []
+        begun: list[Simulation] = []
 
-        def prepare() -> None:  # in this thread, while the others step the slots
+        def begin_all() -> None:  # in this thread, while the others step the slots
             for b in begins:
                 sim, draw = self._prepare(*b)
-                pending.append((sim, draw))
                 if sim.settle_substeps > 0:
                     s.advance(sim.slots, sim.settle_substeps, self.params)
+                begun.append(self._finish(sim, draw))
 
-        self._run(slots, np.full(len(slots), self.substeps, dtype=np.int64), prepare if begins else None)
-        if len(slots):
-            self._after(slots, s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
-                        self.vehicle_readings, True)
-        return [self._finish(sim, draw) for sim, draw in pending]
+        self._run(slots, np.full(len(slots), self.substeps, dtype=np.int64), begin_all if begins else None,
+                  stepped=True)
+        return begun
 
-    def _run(self, items: IntArray, substeps: IntArray, during: Callable[[], None] | None) -> None:
+    def _run(self, items: IntArray, substeps: IntArray, during: Callable[[], None] | None,
+             stepped: bool = False) -> None:
         """Run the queue of ``substeps[j]`` substeps of slot ``items[j]``, shared among up to
         :attr:`threads` threads (this one included); ``during`` runs in this thread first, while
-        the others take items (its exception, if any, raised once the queue is done)."""
+        the others take items (its exception, if any, raised once the queue is done). With
+        ``stepped`` (a control step) each thread then computes the task of the slots it took."""
         s = self.storage
         counter = np.zeros(1, dtype=np.int64)
         n_threads = min(self.threads, len(items) // (PARALLEL_MIN_SLOTS // 2))
-        futures = []
-        if n_threads > 1 and s.compiled(items):
-            if self._pool is None:
-                s.run_queue(items[:0], substeps[:0], np.zeros(1, dtype=np.int64), self.params)  # compiled here
-                self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="softsoil")
-            futures = [self._pool.submit(s.run_queue, items, substeps, counter, self.params)
-                       for _ in range(n_threads - 1)]
+        if n_threads < 2 or not s.compiled(items):
+            try:
+                if during is not None:
+                    during()
+            finally:
+                self._work(items, substeps, counter, stepped)
+            return
+        if self._pool is None:
+            self._work(items[:0], substeps[:0], np.zeros(1, dtype=np.int64), stepped)  # compiled here, first
+            self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="softsoil")
+        futures = [self._pool.submit(self._work, items, substeps, counter, stepped) for _ in range(n_threads - 1)]
         try:
             if during is not None:
                 during()
         finally:
-            s.run_queue(items, substeps, counter, self.params)
+            self._work(items, substeps, counter, stepped)
             for f in futures:
                 f.result()
+
+    def _work(self, items: IntArray, substeps: IntArray, counter: IntArray, stepped: bool) -> None:
+        """One thread's share of :meth:`_run`: items taken from the queue until none is left, then
+        (``stepped``) the task and readings of the slots taken."""
+        s = self.storage
+        taken = np.empty(len(items), dtype=np.int64)
+        k = s.run_queue(items, substeps, counter, self.params, taken)
+        if stepped and k:
+            self._after(taken[:k], s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
+                        self.vehicle_readings, True)
 
     def close(self) -> None:
         """Stop the worker threads (if any)."""
@@ -401,7 +415,7 @@ class EpisodeBatch:
         return info
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _after(slots: IntArray, count: IntArray, physics_dt: float, sim: task.TaskInputs, ts: task.TaskState,
            wheel_readings: FloatArray, vehicle_readings: FloatArray, stepped: bool) -> None:
     """After a reset (``stepped`` False) or a control step of ``slots``: their times, the task and the readings."""

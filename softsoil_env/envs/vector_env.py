@@ -30,6 +30,45 @@ from .spec import GeneratorSnapshot, make_spec, restore, snapshot
 ObsArray = npt.NDArray[np.float32]
 
 
+class TorqueLog:
+    """The drive torques [N m] of each sub-env's steps since its episode began (what a copy replays).
+
+    One entry per step, whatever the number of sub-envs: the step's torques (one row per
+    sub-env) and which sub-envs stepped (``None``: all); a sub-env's own list is built only
+    when asked (:meth:`episode`). Steps from before every sub-env's present episode are dropped.
+    """
+
+    def __init__(self, n: int) -> None:
+        self._steps: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None]] = []
+        self._base = 0  # the step number of _steps[0]
+        self._first = np.zeros(n, dtype=np.int64)  # the step number at which each sub-env's episode began
+        self._restored: list[list[npt.NDArray[np.float64]]] = [[] for _ in range(n)]
+
+    def begin(self, i: int) -> None:
+        """Sub-env ``i`` begins an episode: none of its torques so far."""
+        self._first[i] = self._base + len(self._steps)
+        self._restored[i] = []
+
+    def append(self, torques: npt.NDArray[np.float64], stepped: npt.NDArray[np.bool_] | None) -> None:
+        """The torques of a step (rows over the sub-envs) of the sub-envs in ``stepped`` (``None``: all)."""
+        self._steps.append((torques, stepped))
+        if len(self._steps) % 64 == 0:
+            drop = int(self._first.min()) - self._base
+            if drop > 0:
+                del self._steps[:drop]
+                self._base += drop
+
+    def episode(self, i: int) -> list[npt.NDArray[np.float64]]:
+        """Sub-env ``i``'s torques since its episode began, one row (shape (1, actions)) per step."""
+        start = int(self._first[i]) - self._base
+        return [*self._restored[i], *(t[i:i + 1] for t, m in self._steps[start:] if m is None or m[i])]
+
+    def restore(self, i: int, torques: Sequence[npt.NDArray[np.float64]]) -> None:
+        """Sub-env ``i``'s episode so far holds ``torques`` (a copy's replay), its later steps after them."""
+        self.begin(i)
+        self._restored[i] = list(torques)
+
+
 class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
     """``num_envs`` episodes of :class:`~softsoil_env.envs.env.SoftSoilEnv`'s spec, advanced together.
 
@@ -115,7 +154,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         # began with and the drive torques [N m] of each of its steps since (see __getstate__).
         self._episode_start: list[tuple[GeneratorSnapshot, dict[str, Any] | None] | None] = \
             [None] * self.num_envs
-        self._episode_torques: list[list[npt.NDArray[np.float64]]] = [[] for _ in range(self.num_envs)]
+        self._torque_log = TorqueLog(self.num_envs)
 
     @property
     def dt(self) -> float:
@@ -141,7 +180,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         """
         return {"init_kwargs": self._init_kwargs, "spec": self.spec, "started": self._started,
                 "steps": self._steps, "needs_reset": self._needs_reset, "episode_start": self._episode_start,
-                "episode_torques": self._episode_torques,
+                "episode_torques": [self._torque_log.episode(i) for i in range(self.num_envs)],
                 "np_random": list(zip(self.np_randoms, self._np_random_seeds))}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -156,7 +195,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 slot = self._all[i:i + 1]
                 for torques in state["episode_torques"][i]:
                     batch.advance(slot, torques)
-                self._episode_torques[i] = list(state["episode_torques"][i])
+                self._torque_log.restore(i, state["episode_torques"][i])
             self.np_randoms[i], self._np_random_seeds[i] = state["np_random"][i]
         self._steps[:] = state["steps"]
         self._needs_reset[:] = state["needs_reset"]
@@ -182,7 +221,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
     def _record(self, i: int, start: tuple[GeneratorSnapshot, dict[str, Any] | None]) -> None:
         """Sub-env ``i`` has begun the episode that ``start`` records."""
         self._episode_start[i] = start
-        self._episode_torques[i] = []
+        self._torque_log.begin(i)
         self._steps[i] = 0
         self._needs_reset[i] = False
 
@@ -238,9 +277,11 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=np.bool_)
         truncated = np.zeros(n, dtype=np.bool_)
+        stepped: npt.NDArray[np.bool_] | None = None  # None: every sub-env steps
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
+            stepped = ~self._needs_reset
             resetting = np.flatnonzero(self._needs_reset)
-            active = np.flatnonzero(~self._needs_reset)
+            active = np.flatnonzero(stepped)
         else:
             active, resetting = self._all, self._all[:0]
         news = [self._new_episode(int(i), None, None) for i in resetting]
@@ -249,8 +290,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         for b, start in news:
             self._record(b[0], start)
         if len(active):
-            for i in active:
-                self._episode_torques[i].append(torques[i:i + 1])
+            self._torque_log.append(torques, stepped)
             self._steps[active] += 1
             rewards[active] = batch.rewards(active)
             term = batch.flags[active].any(axis=1)
@@ -267,7 +307,7 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 self._begin(int(i), None, None)
         elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._needs_reset = done.copy()
-        infos = self._infos(~np.isin(self._all, resetting) if len(resetting) else None)
+        infos = self._infos(stepped)
         if final is not None:
             final_obs = np.full(n, None, dtype=object)
             for i in np.flatnonzero(done):

@@ -524,10 +524,12 @@ class SimStorage:
         for v in vehicles:
             v.read_state()
 
-    def run_queue(self, items: IntArray, substeps: IntArray, counter: IntArray, params: SimulationParams) -> None:
+    def run_queue(self, items: IntArray, substeps: IntArray, counter: IntArray, params: SimulationParams,
+                  taken: IntArray) -> int:
         """Work through a queue: ``substeps[j]`` substeps of slot ``items[j]`` (as :meth:`advance`) for
         each item ``j`` taken from ``counter[0]`` (an int64 array, incremented per item taken), until
-        none is left.
+        none is left; the slots this call took are written to ``taken`` (as long as ``items``), their
+        number returned.
 
         With the C handles (:meth:`compiled`) several threads may run the same queue at once
         (:func:`queue_kernel`: each item is taken once, atomically, with no GIL held);
@@ -536,13 +538,16 @@ class SimStorage:
         if self.compiled(items):
             args = self._kernel_args(params)
             if self._queue is None:
-                self._queue = specialised(queue_kernel, items, substeps, counter, *args)
-            self._queue(items, substeps, counter, *args)
-            return
+                self._queue = specialised(queue_kernel, items, substeps, counter, taken, *args)
+            return int(self._queue(items, substeps, counter, taken, *args))
+        k = 0
         while counter[0] < items.shape[0]:
             j = int(counter[0])
             counter[0] = j + 1
             self.advance(items[j:j + 1], int(substeps[j]), params)
+            taken[k] = items[j]
+            k += 1
+        return k
 
     def kernel_state(self, params: SimulationParams) -> KernelState:
         """The kernels' view of this storage for ``params``: ``substep_kernel(slots, ks)``
@@ -751,12 +756,13 @@ def advance_kernel(slots: IntArray, n_substeps: int, each: np.uint64, step: np.u
 
 
 @nb.njit(cache=True, nogil=True)
-def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, each: np.uint64, step: np.uint64,
-                 get_iterator: np.uint64, set_iterator: np.uint64, c_io_base: np.uint64,
+def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, taken: IntArray, each: np.uint64,
+                 step: np.uint64, get_iterator: np.uint64, set_iterator: np.uint64, c_io_base: np.uint64,
                  c_io32: npt.NDArray[np.int32], space_ptr: UIntArray, body_ptr: UIntArray, fields: UIntArray,
-                 in_place: IntArray, ks: KernelState) -> None:
+                 in_place: IntArray, ks: KernelState) -> int:
     """:func:`advance_kernel` of a work queue: ``substeps[j]`` substeps of slot ``items[j]`` for each
-    item ``j`` this thread takes (``counter[0]``, atomically), until none is left.
+    item ``j`` this thread takes (``counter[0]``, atomically), until none is left; the slots it took
+    are written to ``taken``, their number returned.
 
     Any number of threads may run it on the same queue at once: each item is taken by
     exactly one, and the slots never interact, so the results do not depend on which
@@ -764,9 +770,13 @@ def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, each: n
     """
     ks = unmanaged(ks)
     n = items.shape[0]
+    k = 0
     while True:
         j = _take(counter)
         if j >= n:
             break
         _advance_slot(items[j], substeps[j], each, step, get_iterator, set_iterator, c_io_base, c_io32,
                       space_ptr, body_ptr, fields, in_place, ks)
+        taken[k] = items[j]
+        k += 1
+    return k
