@@ -437,7 +437,7 @@ class SimStorage:
         self.vehicles: list[SlotVehicle | None] = [None] * n
         self._kernel_states: dict[SimulationParams, KernelState] = {}
         self._advance: Callable[..., None] | None = None
-        self._queue: Callable[..., None] | None = None
+        self._queue: Callable[..., int] | None = None
         self._advance_args: dict[SimulationParams, tuple[Any, ...]] = {}
         self._last_kernel_state: tuple[SimulationParams, KernelState] | None = None
         self._last_args: tuple[SimulationParams, tuple[Any, ...]] | None = None
