@@ -287,18 +287,20 @@ class EpisodeBatch:
         futures = [self._pool.submit(self._work, items, substeps, counter, stepped) for _ in range(n_threads - 1)]
         try:
             if during is not None:
+                # One item first, with the GIL released: the other threads need it to start.
+                self._work(items, substeps, counter, stepped, limit=1)
                 during()
         finally:
             self._work(items, substeps, counter, stepped)
             for f in futures:
                 f.result()
 
-    def _work(self, items: IntArray, substeps: IntArray, counter: IntArray, stepped: bool) -> None:
-        """One thread's share of :meth:`_run`: items taken from the queue until none is left, then
-        (``stepped``) the task and readings of the slots taken."""
+    def _work(self, items: IntArray, substeps: IntArray, counter: IntArray, stepped: bool, limit: int = -1) -> None:
+        """One thread's share of :meth:`_run`: items taken from the queue until none is left (or
+        ``limit`` taken), then (``stepped``) the task and readings of the slots taken."""
         s = self.storage
         taken = np.empty(len(items), dtype=np.int64)
-        k = s.run_queue(items, substeps, counter, self.params, taken)
+        k = s.run_queue(items, substeps, counter, self.params, taken, limit)
         if stepped and k:
             self._after(taken[:k], s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
                         self.vehicle_readings, True)

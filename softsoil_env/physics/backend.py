@@ -525,11 +525,11 @@ class SimStorage:
             v.read_state()
 
     def run_queue(self, items: IntArray, substeps: IntArray, counter: IntArray, params: SimulationParams,
-                  taken: IntArray) -> int:
+                  taken: IntArray, limit: int = -1) -> int:
         """Work through a queue: ``substeps[j]`` substeps of slot ``items[j]`` (as :meth:`advance`) for
         each item ``j`` taken from ``counter[0]`` (an int64 array, incremented per item taken), until
-        none is left; the slots this call took are written to ``taken`` (as long as ``items``), their
-        number returned.
+        none is left or ``limit`` items are taken (< 0: no limit); the slots this call took are
+        written to ``taken`` (as long as ``items``), their number returned.
 
         With the C handles (:meth:`compiled`) several threads may run the same queue at once
         (:func:`queue_kernel`: each item is taken once, atomically, with no GIL held);
@@ -538,10 +538,10 @@ class SimStorage:
         if self.compiled(items):
             args = self._kernel_args(params)
             if self._queue is None:
-                self._queue = specialised(queue_kernel, items, substeps, counter, taken, *args)
-            return int(self._queue(items, substeps, counter, taken, *args))
+                self._queue = specialised(queue_kernel, items, substeps, counter, taken, -1, *args)
+            return int(self._queue(items, substeps, counter, taken, int(limit), *args))
         k = 0
-        while counter[0] < items.shape[0]:
+        while counter[0] < items.shape[0] and k != limit:
             j = int(counter[0])
             counter[0] = j + 1
             self.advance(items[j:j + 1], int(substeps[j]), params)
@@ -756,13 +756,13 @@ def advance_kernel(slots: IntArray, n_substeps: int, each: np.uint64, step: np.u
 
 
 @nb.njit(cache=True, nogil=True)
-def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, taken: IntArray, each: np.uint64,
-                 step: np.uint64, get_iterator: np.uint64, set_iterator: np.uint64, c_io_base: np.uint64,
-                 c_io32: npt.NDArray[np.int32], space_ptr: UIntArray, body_ptr: UIntArray, fields: UIntArray,
-                 in_place: IntArray, ks: KernelState) -> int:
+def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, taken: IntArray, limit: int,
+                 each: np.uint64, step: np.uint64, get_iterator: np.uint64, set_iterator: np.uint64,
+                 c_io_base: np.uint64, c_io32: npt.NDArray[np.int32], space_ptr: UIntArray, body_ptr: UIntArray,
+                 fields: UIntArray, in_place: IntArray, ks: KernelState) -> int:
     """:func:`advance_kernel` of a work queue: ``substeps[j]`` substeps of slot ``items[j]`` for each
-    item ``j`` this thread takes (``counter[0]``, atomically), until none is left; the slots it took
-    are written to ``taken``, their number returned.
+    item ``j`` this thread takes (``counter[0]``, atomically), until none is left or it has taken
+    ``limit`` (< 0: no limit); the slots it took are written to ``taken``, their number returned.
 
     Any number of threads may run it on the same queue at once: each item is taken by
     exactly one, and the slots never interact, so the results do not depend on which
@@ -771,7 +771,7 @@ def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, taken: 
     ks = unmanaged(ks)
     n = items.shape[0]
     k = 0
-    while True:
+    while k != limit:
         j = _take(counter)
         if j >= n:
             break

@@ -122,7 +122,10 @@ def _static_wheel_heights(sim: Simulation) -> npt.NDArray[np.float64]:
     vp = sim.vehicle_params
     loads = (np.repeat(vp.static_spring_forces(), 2) + vp.wheel_mass * G) * math.cos(sim.params.grade)
     x = sim.vehicle.state[FIRST_WHEEL:, B_X]
-    segments = np.array([sim.course.segment_at(float(x[w])) for w in range(N_WHEELS)], dtype=np.int64)
+    course = sim.course
+    cells = sim.storage.cell_segment[sim.slot]  # the course's cell_segment, written in place
+    segments = np.array([cells[course.cell_index(float(x[w]))] if len(course.segments) > 1 else 0
+                         for w in range(N_WHEELS)], dtype=np.int64)
     return _bisect_heights(loads, segments, sim.terrain_table, sim.tire_table)
 
 
@@ -223,7 +226,10 @@ class Simulation:
         self.terrain_table = storage.terrain_table[i, :n_seg]
         self.terrain_table[:] = course.terrain_table(tire.width, m, belly_width=vehicle.belly_width)
         if n_seg > 1 or not storage.uniform[i]:  # a one-segment course's row is zeros: kept from the last
-            storage.cell_segment[i] = course.cell_segment if n_seg > 1 else 0
+            if n_seg > 1:
+                course.write_cell_segments(storage.cell_segment[i])
+            else:
+                storage.cell_segment[i] = 0
             storage.uniform[i] = n_seg == 1
         self.tire_table = storage.tire_table[i]
         self.tire_table[:] = st.pack_tire(tire, p_i, m)

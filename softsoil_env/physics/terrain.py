@@ -109,11 +109,14 @@ class Course:
     @cached_property
     def cell_segment(self) -> npt.NDArray[np.int64]:
         """Segment index of each memory cell (its centre's segment), built on first use."""
-        if len(self.segments) == 1:
-            return np.zeros(self.n_cells, dtype=np.int64)
-        centres = self.origin + (np.arange(self.n_cells) + 0.5) * self.cell_size
-        bounds = np.array([s.end for s in self.segments[:-1]])
-        return np.searchsorted(bounds, centres, side="right").astype(np.int64)
+        out = np.zeros(self.n_cells, dtype=np.int64)
+        if len(self.segments) > 1:
+            self.write_cell_segments(out)
+        return out
+
+    def write_cell_segments(self, out: npt.NDArray[np.int64]) -> None:
+        """Write :attr:`cell_segment` into ``out`` (one int64 per cell), with no array of its own."""
+        _cell_segments(self.origin, self.cell_size, np.array([s.end for s in self.segments[:-1]]), out)
 
     @property
     def length(self) -> float:
@@ -127,8 +130,13 @@ class Course:
 
     def terrain_table(self, tire_width: float, model: ModelParams | None = None,
                       belly_width: float | None = None) -> npt.NDArray[np.float64]:
-        """Packed kernel rows, one per segment (see :func:`soil_tire.pack_terrain`)."""
-        return np.stack([st.pack_terrain(s.terrain, tire_width, model, belly_width) for s in self.segments])
+        """Packed kernel rows, one per segment (see :func:`soil_tire.pack_terrain`); a terrain that
+        several segments share is packed once."""
+        rows: dict[int, npt.NDArray[np.float64]] = {}
+        for s in self.segments:
+            if id(s.terrain) not in rows:
+                rows[id(s.terrain)] = st.pack_terrain(s.terrain, tire_width, model, belly_width)
+        return np.stack([rows[id(s.terrain)] for s in self.segments])
 
     def segment_at(self, x: float) -> int:
         """Index of the segment under position ``x`` [m] (clamped to the course)."""
@@ -212,6 +220,19 @@ class TrackMemory:
         _surface_profile(m[c0:c1, COMPACTION], m[c0:c1, EXCAVATION], self.course.cell_segment[c0:c1],
                          terrain_table, depth)
         return x, depth
+
+
+@nb.njit(cache=True)
+def _cell_segments(origin: float, cell_size: float, bounds: npt.NDArray[np.float64],
+                   out: npt.NDArray[np.int64]) -> None:
+    """Segment of each cell's centre ``origin + (c + 0.5) cell_size`` [m]: the number of segment
+    ends ``bounds`` (increasing) at or before it (``np.searchsorted(bounds, centre, side="right")``)."""
+    k = 0
+    for c in range(out.shape[0]):
+        centre = origin + (c + 0.5) * cell_size
+        while k < bounds.shape[0] and bounds[k] <= centre:
+            k += 1
+        out[c] = k
 
 
 @nb.njit(cache=True)
