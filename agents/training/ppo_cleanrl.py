@@ -62,6 +62,7 @@ import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -177,7 +178,8 @@ class Agent(nn.Module):
 
     def dist(self, x: torch.Tensor) -> torch.distributions.Normal:
         mean = self.actor_mean(x)
-        return torch.distributions.Normal(mean, self.actor_logstd.expand_as(mean).exp())
+        # validate_args=False: the same values, without the checks' extra passes over the batch
+        return torch.distributions.Normal(mean, self.actor_logstd.expand_as(mean).exp(), validate_args=False)
 
 
 def make_envs(args: Args) -> Any:
@@ -318,6 +320,116 @@ def resume_args(out: str | Path, total_timesteps: int | None = None) -> Args:
     return args
 
 
+class Rollout:
+    """The rollout buffer of ``steps`` steps of ``envs`` sub-envs, in torch, filled in place."""
+
+    def __init__(self, steps: int, envs: int, n_obs: int, n_act: int) -> None:
+        self.steps, self.envs = steps, envs
+        self.obs = torch.zeros((steps, envs, n_obs))
+        self.act = torch.zeros((steps, envs, n_act))
+        self.logp, self.rew, self.val = (torch.zeros((steps, envs)) for _ in range(3))
+        self.term, self.done, self.valid = (torch.zeros((steps, envs)) for _ in range(3))
+
+
+def rollout(envs: Any, agent: Agent, buf: Rollout, next_obs: torch.Tensor, resetting: torch.Tensor,
+            stop: GracefulStop) -> tuple[torch.Tensor, torch.Tensor, list[float], list[float]]:
+    """Fill ``buf`` with ``buf.steps`` steps of ``envs`` under ``agent``'s policy (stopping early when
+    ``stop`` is requested); returns the next observation, which sub-envs only reset at the next step,
+    and the returns and distances [m] of the episodes that ended.
+
+    The policy's forward pass is the actor's alone (the values of the rollout's observations are
+    computed after it, in one batch: :func:`update`), its action drawn as
+    :meth:`torch.distributions.Normal.sample` draws it and its log-probability as
+    :meth:`~torch.distributions.Normal.log_prob` computes it, with the standard deviation taken
+    once (the parameters do not change during a rollout).
+    """
+    low = torch.as_tensor(envs.single_action_space.low)
+    high = torch.as_tensor(envs.single_action_space.high)
+    returns: list[float] = []
+    distances: list[float] = []
+    with torch.no_grad():
+        scale = agent.actor_logstd.exp()
+        var2 = 2 * scale ** 2
+        log_scale = scale.log()
+        log_root_2pi = math.log(math.sqrt(2 * math.pi))
+        for t in range(buf.steps):
+            if stop.requested:
+                break
+            buf.obs[t] = next_obs
+            torch.sub(1.0, resetting, out=buf.valid[t])
+            mean = agent.actor_mean(next_obs)
+            action = torch.normal(mean, scale.expand_as(mean))
+            buf.logp[t] = (-((action - mean) ** 2) / var2 - log_scale - log_root_2pi).sum(-1)
+            buf.act[t] = action
+            o, r, term, trunc, info = envs.step(torch.clamp(action, low, high).numpy())
+            next_obs = torch.as_tensor(o, dtype=torch.float32)
+            buf.rew[t] = torch.as_tensor(r)
+            buf.term[t] = torch.as_tensor(term)
+            buf.done[t] = torch.as_tensor(np.logical_or(term, trunc))
+            resetting = buf.done[t]
+            if "episode" in info:
+                for i in np.flatnonzero(info["_episode"]):
+                    returns.append(float(info["episode"]["r"][i]))
+                    distances.append(float(info["position_m"][i]))
+    return next_obs, resetting.clone(), returns, distances
+
+
+def update(agent: Agent, optimizer: torch.optim.Optimizer, buf: Rollout, next_obs: torch.Tensor, args: Args,
+           it: int, critic_thread: ThreadPoolExecutor) -> tuple[float, float, list[float]]:
+    """PPO's update of ``agent`` on the rollout ``buf`` (followed by ``next_obs``): GAE, then
+    ``update_epochs`` passes of minibatches; returns the last policy and value losses and the
+    clip fraction of each minibatch.
+
+    Per minibatch the policy's loss and the value's loss are differentiated at once, the value's
+    in ``critic_thread`` (they share no parameter, so each gradient is what the sum's backward
+    pass gives), before the joint gradient clipping and the optimiser's step.
+    """
+    n_obs, n_act = buf.obs.shape[-1], buf.act.shape[-1]
+    with torch.no_grad():
+        values = agent.value(torch.cat((buf.obs.reshape(-1, n_obs), next_obs))).reshape(buf.steps + 1, buf.envs)
+        buf.val.copy_(values[:-1])
+        # The value after step t is the value at step t + 1 (at an episode's end, of its final
+        # observation: NEXT_STEP feeds it to the reset-only step), and after the last step, of next_obs.
+        nval = values[1:]
+    adv = advantages(buf.rew, buf.val, nval, buf.term, buf.done, args.gamma, args.gae_lambda)
+    ret = adv + buf.val
+    keep = buf.valid.reshape(-1) > 0
+    b_obs, b_act = buf.obs.reshape(-1, n_obs)[keep], buf.act.reshape(-1, n_act)[keep]
+    b_logp, b_adv, b_ret = buf.logp.reshape(-1)[keep], adv.reshape(-1)[keep], ret.reshape(-1)[keep]
+    n = int(keep.sum())
+    mb = max(1, n // args.num_minibatches)
+    gen = torch.Generator().manual_seed(args.seed * 100_003 + it)
+    clip_fracs: list[float] = []
+    pg_loss, v_loss = torch.zeros(()), torch.zeros(())
+
+    def value_grad(obs: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        loss = 0.5 * ((agent.value(obs) - target) ** 2).mean()
+        (args.vf_coef * loss).backward()
+        return loss.detach()
+
+    for _ in range(args.update_epochs):
+        order = torch.randperm(n, generator=gen)
+        for start in range(0, n - mb + 1, mb):
+            idx = order[start:start + mb]
+            obs = b_obs[idx]
+            optimizer.zero_grad()
+            critic = critic_thread.submit(value_grad, obs, b_ret[idx])
+            try:
+                d = agent.dist(obs)
+                ratio = (d.log_prob(b_act[idx]).sum(-1) - b_logp[idx]).exp()
+                a = b_adv[idx]
+                a = (a - a.mean()) / (a.std() + 1e-8)
+                pg_loss = torch.max(-a * ratio, -a * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
+                entropy = d.entropy().sum(-1).mean()
+                (pg_loss - args.ent_coef * entropy).backward()
+            finally:
+                v_loss = critic.result()
+            nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm, foreach=True)
+            optimizer.step()
+            clip_fracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
+    return float(pg_loss.detach()), float(v_loss), clip_fracs
+
+
 def train(args: Args, out: str | Path, log: Any = None, *, resume: bool = False, overwrite: bool = False,
           stop: GracefulStop | None = None) -> dict[str, Any]:
     """Run PPO; write ``agent.pt``, ``resume_state.pt``, ``progress.csv`` and ``meta.json`` into ``out``.
@@ -376,9 +488,7 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
     n_obs = int(np.prod(envs.single_observation_space.shape))
     n_act = int(np.prod(envs.single_action_space.shape))
     agent = Agent(n_obs, n_act, args.hidden, args.log_std_init, args.bounded_mean)
-    optimizer = torch.optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5)
-    low = torch.as_tensor(envs.single_action_space.low)
-    high = torch.as_tensor(envs.single_action_space.high)
+    optimizer = torch.optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5, fused=True)
     start_it, steps, prev_wall, rows = 1, 0, 0.0, []
     if state is not None:
         try:
@@ -391,12 +501,7 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
         start_it, steps, prev_wall = int(state["iteration"]) + 1, int(state["timesteps"]), float(state["wall_s"])
         rows = list(state["rows"])
 
-    S, N = args.num_steps, args.num_envs
-    obs_buf = torch.zeros((S, N, n_obs))
-    act_buf = torch.zeros((S, N, n_act))
-    logp_buf, rew_buf, val_buf = (torch.zeros((S, N)) for _ in range(3))
-    term_buf, done_buf, valid_buf = (torch.zeros((S, N)) for _ in range(3))
-
+    buf = Rollout(args.num_steps, args.num_envs, n_obs, n_act)
     with stop.deferred():  # a signal from here on is saved (at the first step of the loop)
         if move:
             aside = move_aside(out)
@@ -412,7 +517,7 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
                 _set_env_generators(envs, state["envs"])
             next_obs_np, _ = envs.reset()
     next_obs = torch.as_tensor(next_obs_np, dtype=torch.float32)
-    resetting = torch.zeros(N)  # 1 where this step only resets the sub-env (NEXT_STEP autoreset)
+    resetting = torch.zeros(args.num_envs)  # 1 where this step only resets the sub-env (NEXT_STEP autoreset)
     t0, start_steps = time.perf_counter(), steps
     snap = _snapshot(envs, agent, optimizer, start_it - 1, steps, prev_wall, rows)
     if state is not None:  # as saved: before the reset above
@@ -420,71 +525,22 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
     print(f"{PROG}: training from step {steps} (pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)",
           file=log, flush=True)
     forced = False
+    critic_thread = closing.enter_context(ThreadPoolExecutor(max_workers=1, thread_name_prefix="critic"))
     try:  # snap is updated in place after each completed update
         with stop.polled():
             for it in range(start_it, args.num_iterations + 1):
                 if args.anneal_lr:
                     optimizer.param_groups[0]["lr"] = args.learning_rate * (1.0 - (it - 1.0) / args.num_iterations)
-                returns, distances = [], []
-                for t in range(S):
-                    if stop.requested:
-                        break
-                    obs_buf[t], valid_buf[t] = next_obs, 1.0 - resetting
-                    with torch.no_grad():
-                        d = agent.dist(next_obs)
-                        action = d.sample()
-                        logp_buf[t], val_buf[t] = d.log_prob(action).sum(-1), agent.value(next_obs)
-                    act_buf[t] = action
-                    o, r, term, trunc, info = envs.step(torch.clamp(action, low, high).numpy())
-                    next_obs = torch.as_tensor(o, dtype=torch.float32)
-                    rew_buf[t] = torch.as_tensor(r, dtype=torch.float32)
-                    term_buf[t] = torch.as_tensor(term, dtype=torch.float32)
-                    done = np.logical_or(term, trunc)
-                    done_buf[t] = torch.as_tensor(done, dtype=torch.float32)
-                    resetting = done_buf[t].clone()
-                    if "episode" in info:
-                        for i in np.flatnonzero(info["_episode"]):
-                            returns.append(float(info["episode"]["r"][i]))
-                            distances.append(float(info["position_m"][i]))
+                next_obs, resetting, returns, distances = rollout(envs, agent, buf, next_obs, resetting, stop)
                 if stop.requested:  # the rollout in progress is dropped
                     break
-                steps += S * N
-
-                # The value after step t is the value at step t + 1 (at an episode's end, of its final
-                # observation: NEXT_STEP feeds it to the reset-only step), and after the last step, of next_obs.
-                with torch.no_grad():
-                    nval = torch.cat((val_buf[1:], agent.value(next_obs)[None]))
-                adv = advantages(rew_buf, val_buf, nval, term_buf, done_buf, args.gamma, args.gae_lambda)
-                ret = adv + val_buf
-                keep = valid_buf.reshape(-1) > 0
-                b_obs, b_act = obs_buf.reshape(-1, n_obs)[keep], act_buf.reshape(-1, n_act)[keep]
-                b_logp, b_adv, b_ret = logp_buf.reshape(-1)[keep], adv.reshape(-1)[keep], ret.reshape(-1)[keep]
-                n = int(keep.sum())
-                mb = max(1, n // args.num_minibatches)
-                gen = torch.Generator().manual_seed(args.seed * 100_003 + it)
-                clip_fracs, pg_loss, v_loss = [], torch.zeros(()), torch.zeros(())
-                for _ in range(args.update_epochs):
-                    order = torch.randperm(n, generator=gen)
-                    for start in range(0, n - mb + 1, mb):
-                        idx = order[start:start + mb]
-                        d = agent.dist(b_obs[idx])
-                        ratio = (d.log_prob(b_act[idx]).sum(-1) - b_logp[idx]).exp()
-                        a = b_adv[idx]
-                        a = (a - a.mean()) / (a.std() + 1e-8)
-                        pg_loss = torch.max(-a * ratio, -a * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
-                        v_loss = 0.5 * ((agent.value(b_obs[idx]) - b_ret[idx]) ** 2).mean()
-                        entropy = d.entropy().sum(-1).mean()
-                        loss = pg_loss - args.ent_coef * entropy + args.vf_coef * v_loss
-                        optimizer.zero_grad()
-                        loss.backward()
-                        nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm)
-                        optimizer.step()
-                        clip_fracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
+                steps += args.batch_size
+                pg_loss, v_loss, clip_fracs = update(agent, optimizer, buf, next_obs, args, it, critic_thread)
                 elapsed = time.perf_counter() - t0
                 rows.append({"iteration": it, "timesteps": steps, "episodes": len(returns),
                              "mean_return": float(np.mean(returns)) if returns else "",
                              "mean_distance_m": float(np.mean(distances)) if distances else "",
-                             "policy_loss": float(pg_loss.detach()), "value_loss": float(v_loss.detach()),
+                             "policy_loss": pg_loss, "value_loss": v_loss,
                              "clip_fraction": float(np.mean(clip_fracs)) if clip_fracs else 0.0,
                              "steps_per_s": (steps - start_steps) / elapsed})
                 snap.update(_snapshot(envs, agent, optimizer, it, steps, prev_wall + elapsed, rows))
