@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -97,6 +98,11 @@ class EpisodeBatch:
         #: Threads that share a large batch's substeps (default: one per core).
         self.threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
         self._pool: ThreadPoolExecutor | None = None
+        #: Episodes begun since the batch was built, and the CPU time [s] of the thread that began
+        #: them (drawn, built, placed, settled and observed: what a reset costs; of the first
+        #: episodes of a batch, begun together, only that thread's share of the settling).
+        self.begun = 0
+        self.begin_seconds = 0.0
         self.n = n
         self.params = spec.sim
         self.substeps = self.params.substeps
@@ -155,19 +161,29 @@ class EpisodeBatch:
 
     def begin(self, slot: int, rng: np.random.Generator, options: dict[str, Any] | None = None) -> Simulation:
         """Draw an episode of the spec from ``rng``, build it in ``slot`` and compute its observation."""
+        t0 = time.thread_time()
         sim, draw = self._prepare(slot, rng, options)
         if sim.settle_substeps > 0:
             self.storage.advance(sim.slots, sim.settle_substeps, self.params)
-        return self._finish(sim, draw)
+        sim = self._finish(sim, draw)
+        self._count_begun(1, t0)
+        return sim
 
     def begin_many(self, begins: Sequence[Begin]) -> list[Simulation]:
         """:meth:`begin` of each ``(slot, generator, options)`` of ``begins`` (distinct slots), the
         settling of all of them shared among the threads: the same episodes, bit for bit."""
+        t0 = time.thread_time()
         pending = [self._prepare(*b) for b in begins]
         items = np.array([sim.slot for sim, _ in pending], dtype=np.int64)
         counts = np.array([sim.settle_substeps for sim, _ in pending], dtype=np.int64)
         self._run(items, counts, None)
-        return [self._finish(sim, draw) for sim, draw in pending]
+        sims = [self._finish(sim, draw) for sim, draw in pending]
+        self._count_begun(len(sims), t0)
+        return sims
+
+    def _count_begun(self, n: int, t0: float) -> None:
+        self.begun += n
+        self.begin_seconds += time.thread_time() - t0
 
     def _prepare(self, slot: int, rng: np.random.Generator, options: dict[str, Any] | None
                  ) -> tuple[Simulation, EpisodeDraw]:
@@ -255,11 +271,13 @@ class EpisodeBatch:
         begun: list[Simulation] = []
 
         def begin_all() -> None:  # in this thread, while the others step the slots
+            t0 = time.thread_time()
             for b in begins:
                 sim, draw = self._prepare(*b)
                 if sim.settle_substeps > 0:
                     s.advance(sim.slots, sim.settle_substeps, self.params)
                 begun.append(self._finish(sim, draw))
+            self._count_begun(len(begun), t0)
 
         self._run(slots, np.full(len(slots), self.substeps, dtype=np.int64), begin_all if begins else None,
                   stepped=True)

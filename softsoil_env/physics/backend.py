@@ -460,6 +460,8 @@ class SimStorage:
         found (:func:`body_fields`) and reading its bodies that way gives what pymunk's batch
         read gives, bit for bit.
         """
+        if self.vehicles[slot] is vehicle:
+            return  # bound already (a vehicle restored in its slot): its records and handles are the same
         self.vehicles[slot] = vehicle
         self.native_row[slot] = vehicle.native_row
         self.io_layout[slot] = vehicle.io_layout

@@ -132,10 +132,16 @@ def _static_wheel_heights(sim: Simulation) -> npt.NDArray[np.float64]:
 @nb.njit(cache=True)
 def _bisect_heights(loads: FloatArray, segments: npt.NDArray[np.int64], terrain_table: FloatArray,
                     tire_table: FloatArray) -> FloatArray:
-    """:func:`_bisect_height` of each wheel: its load [N] on its segment's terrain row, on its tire row."""
+    """:func:`_bisect_height` of each wheel: its load [N] on its segment's terrain row, on its tire row
+    (a wheel with the same three as the one before it, as the two of an axle, takes its height)."""
     heights = np.empty(loads.shape[0])
     for w in range(loads.shape[0]):
-        heights[w] = _bisect_height(loads[w], terrain_table[segments[w]], tire_table[w])
+        if w > 0 and loads[w] == loads[w - 1] and segments[w] == segments[w - 1] \
+                and np.all(terrain_table[segments[w]] == terrain_table[segments[w - 1]]) \
+                and np.all(tire_table[w] == tire_table[w - 1]):
+            heights[w] = heights[w - 1]
+        else:
+            heights[w] = _bisect_height(loads[w], terrain_table[segments[w]], tire_table[w])
     return heights
 
 

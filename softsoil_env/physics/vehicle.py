@@ -170,6 +170,7 @@ class Vehicle:
         self._no_forces_raw = np.zeros(n * lay_w.float_stride)
         self._no_forces = pb.Buffer()
         self._no_forces.set_float_buf(self._no_forces_raw)
+        self._body_pointers: npt.NDArray[np.uint64] | None = None
         self._bind_fast_io()
         self.read_state()
         self._built_state = self.state.copy()
@@ -239,7 +240,9 @@ class Vehicle:
     def body_pointers(self) -> npt.NDArray[np.uint64]:
         """The address of each body's chipmunk struct, hull then wheels (0: not available), for the
         compiled step that reads and writes them in place (:class:`~softsoil_env.physics.backend.SimStorage`)."""
-        return np.array([body_address(b) for b in self.bodies], dtype=np.uint64)
+        if self._body_pointers is None:
+            self._body_pointers = np.array([body_address(b) for b in self.bodies], dtype=np.uint64)
+        return self._body_pointers
 
     def fetch(self) -> None:
         """Copy every body's position, velocity, angle and spin into :attr:`raw_in`."""
