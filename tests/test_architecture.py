@@ -31,7 +31,8 @@ ORDER: tuple[tuple[str, ...], ...] = (
     ("physics.vehicle",), ("physics.simulation",),
     ("envs.task",), ("envs.spec",), ("envs.batch",), ("envs.rendering",), ("envs.env", "envs.vector_env"),
     ("envs.single_wheel_env",), ("envs.sb3",),
-    ("studies.profiles",), ("studies.study",), ("studies.accuracy", "studies.robustness", "studies.benchmark"),
+    ("studies.profiles",), ("studies.study",),
+    ("studies.accuracy", "studies.robustness", "studies.benchmark", "studies.precompile"),
 )
 
 #: Folders of each tree and the folders each may import from (besides itself). ``""``: the root.

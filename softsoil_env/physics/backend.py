@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import sys
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -395,6 +396,7 @@ class SimStorage:
     def __init__(self, n: int, n_cells: int, max_segments: int) -> None:
         if n < 1 or n_cells < 1 or max_segments < 1:
             raise ParameterError(f"storage of {n} slots, {n_cells} cells, {max_segments} segments: expected >= 1 each")
+        announce_compile()
         n_in, n_out = io_sizes()
         self.n = n
         self.n_cells = n_cells
@@ -782,3 +784,39 @@ def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, taken: 
         taken[k] = items[j]
         k += 1
     return k
+
+
+_ANNOUNCED: list[bool] = []
+
+
+def kernels_cached() -> bool | None:
+    """Whether numba's cache holds the compiled physics kernels for these sources and this numba
+    (``None``: this numba does not say). numba keeps them beside the package's sources, or, where
+    those are not writable (a system-wide install), under the user's cache directory
+    (``~/.cache/numba``), or under ``NUMBA_CACHE_DIR`` if set."""
+    kernels: tuple[Any, ...] = (queue_kernel, advance_kernel, substep_kernel, st.wheel_point)
+    try:
+        return all(bool(d._cache._cache_file._load_index()) for d in kernels)
+    except (AttributeError, OSError, ValueError, EOFError, ImportError):  # pragma: no cover - another numba
+        return None
+
+
+def kernels_cache_path() -> str | None:
+    """Where numba caches the physics kernels (``None``: this numba does not say)."""
+    kernel: Any = queue_kernel
+    try:
+        return str(kernel._cache.cache_path)
+    except AttributeError:  # pragma: no cover - another numba
+        return None
+
+
+def announce_compile() -> None:
+    """Say so on stderr, in one line and once per process, when the physics kernels are about to be
+    compiled (their first use after an install or an upgrade), rather than wait in silence."""
+    if _ANNOUNCED:
+        return
+    _ANNOUNCED.append(True)
+    if kernels_cached() is False:
+        print(f"softsoil_env: compiling the physics kernels for this machine, once (about 30 s; later runs load them "
+              f"from {kernels_cache_path()}; python -m softsoil_env.studies.precompile does it ahead)",
+              file=sys.stderr, flush=True)
