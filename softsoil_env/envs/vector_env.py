@@ -303,8 +303,10 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         final: tuple[ObsArray, dict[str, Any]] | None = None
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             final = (batch.obs.copy(), self._infos(done))
-            for i in np.flatnonzero(done):
-                self._begin(int(i), None, None)
+            news = [self._new_episode(int(i), None, None) for i in np.flatnonzero(done)]
+            batch.begin_many([b for b, _ in news])  # the settling shared among the threads
+            for b, start in news:
+                self._record(b[0], start)
         elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._needs_reset = done.copy()
         infos = self._infos(stepped)
