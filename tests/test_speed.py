@@ -1,0 +1,217 @@
+"""What makes the batched env fast must not change what it computes.
+
+The work queue that threads share, the new episodes begun beside the others' step, the
+bodies read and written in place in chipmunk's structs, the torque log that copies replay,
+the courses' cell segments written in compiled code and the two-thread PPO update: each is
+checked against the plain path it replaces, bit for bit. Speed itself is the benchmark's
+(``python -m softsoil_env.studies.benchmark``), never a timed test's.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pymunk
+import pytest
+import torch
+from gymnasium.vector import AutoresetMode
+
+from agents.training import ppo_cleanrl as pc
+from softsoil_env import ENV_IDS
+from softsoil_env.envs.batch import EpisodeBatch
+from softsoil_env.envs.spec import make_spec
+from softsoil_env.physics import backend
+from softsoil_env.physics.terrain import Course
+from softsoil_env.studies import benchmark
+
+SHORT = {"time_limit": 1.0}  # 20 steps: several episodes in a short run
+
+
+def _same(a: object, b: object) -> bool:
+    """Equal, bit for bit, through dicts, lists, tuples and (object) arrays."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray) and a.dtype == object:
+        return isinstance(b, np.ndarray) and a.shape == b.shape and all(_same(x, y) for x, y in zip(a.ravel(),
+                                                                                                  b.ravel()))
+    if isinstance(a, (np.ndarray, float, int, np.number, bool, np.bool_)):
+        x, y = np.ascontiguousarray(a), np.ascontiguousarray(b)
+        return x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+    return a == b
+
+
+def _rollout(env_id: str, n: int, threads: int, mode: AutoresetMode, steps: int = 45, **kwargs: object) -> list:
+    venv = gym.make_vec(env_id, num_envs=n, threads=threads, autoreset_mode=mode, **SHORT, **kwargs)
+    rng = np.random.default_rng(7)
+    out = [venv.reset(seed=11)]
+    for _ in range(steps):
+        out.append(venv.step(rng.uniform(-0.5, 1.0, venv.action_space.shape).astype(np.float32)))
+    venv.close()
+    return out
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-v0", "SoftSoil/LAV8x8-Randomised-v0"])
+def test_threads_and_resets_beside_the_step_change_nothing(env_id: str, mode: AutoresetMode) -> None:
+    """16 sub-envs on two threads, their episodes ending every 20 steps and begun beside the
+    others' step (NEXT_STEP) or together after it (SAME_STEP): observations, rewards, ends and
+    every info entry bit for bit those of one thread."""
+    two = _rollout(env_id, 16, 2, mode)
+    one = _rollout(env_id, 16, 1, mode)
+    ends = sum(int(np.sum(r[2] | r[3])) for r in two[1:])
+    assert ends >= 16, f"only {ends} episode ends: the reset path was not exercised"
+    for t, (a, b) in enumerate(zip(two, one)):
+        assert _same(a, b), f"step {t}: two threads differ from one"
+
+
+def test_bodies_read_and_written_in_place_step_as_pymunks_batch_io() -> None:
+    """The compiled step reads and writes the chipmunk bodies in place; with that switched off it
+    goes through pymunk's batch iterators: the same trajectories, bit for bit."""
+    if backend.body_fields() is None:
+        pytest.skip("this pymunk's body struct was not found: the iterators are used")
+    runs = []
+    for in_place in (True, False):
+        venv = gym.make_vec("SoftSoil/LAV8x8-Mixed-v0", num_envs=8, threads=2, **SHORT)
+        storage = venv.unwrapped.batch.storage
+        venv.reset(seed=3)
+        assert storage.in_place.all(), "every vehicle's bodies should be read in place"
+        rng = np.random.default_rng(2)
+        rows = []
+        for _ in range(30):
+            if not in_place:
+                storage.in_place[:] = 0  # a reset binds a new vehicle: switched off again at every step
+            rows.append(venv.step(rng.uniform(-1, 1, venv.action_space.shape).astype(np.float32)))
+        runs.append(rows)
+        venv.close()
+    assert _same(runs[0], runs[1])
+
+
+def test_body_fields_read_what_pymunk_reports() -> None:
+    fields = backend.body_fields()
+    if fields is None:
+        pytest.skip("this pymunk's body struct was not found")
+    rng = np.random.default_rng(0)
+    body = pymunk.Body(3.0, 2.0)
+    out = np.zeros(6)
+    for _ in range(50):
+        body.angle = float(rng.uniform(-4, 4))
+        body.position = tuple(rng.normal(0, 100, 2))
+        body.velocity = tuple(rng.normal(0, 10, 2))
+        body.angular_velocity = float(rng.normal(0, 30))
+        backend._body_record(np.uint64(backend.body_address(body)), fields, out)
+        want = (body.position.x, body.position.y, body.angle, body.velocity.x, body.velocity.y, body.angular_velocity)
+        assert tuple(out) == want
+
+
+def test_a_copy_of_a_copy_after_autoresets_resumes_bit_for_bit() -> None:
+    """The torque log replays each sub-env's episode: a copy taken after episode ends, stepped, and
+    copied again, follows the original."""
+    venv = gym.make_vec("SoftSoil/LAV8x8-v0", num_envs=3, **SHORT)
+    venv.reset(seed=4)
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-1, 1, (70, 3, 8)).astype(np.float32)
+    for a in actions[:25]:
+        venv.step(a)
+    first = pickle.loads(pickle.dumps(venv))
+    for a in actions[25:40]:
+        assert _same(first.step(a), venv.step(a))
+    second = pickle.loads(pickle.dumps(first))
+    for a in actions[40:]:
+        ref = venv.step(a)
+        assert _same(first.step(a), ref) and _same(second.step(a), ref)
+
+
+def test_queue_items_are_each_taken_once() -> None:
+    batch = EpisodeBatch(make_spec(**ENV_IDS["SoftSoil/LAV8x8-v0"]), 6)
+    for i in range(6):
+        batch.begin(i, np.random.default_rng(i))
+    s = batch.storage
+    items = np.array([4, 1, 5, 0, 2, 3], dtype=np.int64)
+    counts = np.full(6, 2, dtype=np.int64)
+    before = s.count.copy()
+    counter = np.zeros(1, dtype=np.int64)
+    taken_a, taken_b = np.empty(6, dtype=np.int64), np.empty(6, dtype=np.int64)
+    ka = s.run_queue(items, counts, counter, batch.params, taken_a, 2)
+    kb = s.run_queue(items, counts, counter, batch.params, taken_b)
+    assert (ka, kb) == (2, 4)
+    assert sorted([*taken_a[:ka], *taken_b[:kb]]) == list(range(6))
+    assert np.array_equal(s.count - before, counts)
+    assert s.run_queue(items, counts, counter, batch.params, taken_b) == 0  # nothing left
+
+
+def test_cell_segments_written_in_place_are_the_centres_segments() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        course = Course.random_mixed(rng, [make_spec().terrains[0], make_spec(terrain="lean_clay").terrains[0]],
+                                     float(rng.uniform(50, 400)), (5.0, 30.0))
+        centres = course.origin + (np.arange(course.n_cells) + 0.5) * course.cell_size
+        bounds = np.array([g.end for g in course.segments[:-1]])
+        out = np.full(course.n_cells, -1, dtype=np.int64)
+        course.write_cell_segments(out)
+        assert np.array_equal(out, np.searchsorted(bounds, centres, side="right"))
+        assert np.array_equal(course.cell_segment, out)
+
+
+def test_the_value_gradient_in_a_second_thread_is_the_joint_backward_pass() -> None:
+    torch.manual_seed(0)
+    agent = pc.Agent(12, 3, 16)
+    obs, act, ret = torch.randn(64, 12), torch.randn(64, 3), torch.randn(64)
+
+    def losses() -> tuple[torch.Tensor, torch.Tensor]:
+        d = agent.dist(obs)
+        return -d.log_prob(act).sum(-1).mean() - 0.01 * d.entropy().sum(-1).mean(), \
+            0.5 * ((agent.value(obs) - ret) ** 2).mean()
+
+    pg, v = losses()
+    (pg + 0.5 * v).backward()
+    joint = [p.grad.clone() for p in agent.parameters()]
+    agent.zero_grad()
+    pg, v = losses()
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(1) as pool:
+        f = pool.submit(lambda: (0.5 * v).backward())
+        pg.backward()
+        f.result()
+    assert all(torch.equal(a, p.grad) for a, p in zip(joint, agent.parameters()))
+
+
+def test_reset_parts_add_up_and_rows_count_resets() -> None:
+    parts = benchmark.reset_parts_ms("SoftSoil/LAV8x8-v0", 5)
+    assert all(parts[k] > 0.0 for k in ("total", "draw", "build", "settle")) and parts["settle_substeps"] == 50
+    assert parts["draw"] + parts["build"] + parts["settle"] < 1.5 * parts["total"]
+    r = benchmark.batched_rate("SoftSoil/LAV8x8-v0", 8, 0.5, threads=2, **SHORT)
+    assert r["resets"] >= 8 and 0.0 < r["reset_s"] < r["cpu_s"]
+
+
+def test_first_use_says_it_compiles_once(tmp_path: Path) -> None:
+    """With an empty kernel cache (a fresh install), one line on stderr says what happens; nothing
+    is compiled by saying so."""
+    code = ("from softsoil_env.physics import backend; print(backend.kernels_cached()); "
+            "backend.announce_compile(); backend.announce_compile()")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120,
+                          check=True, cwd=Path(__file__).parents[1])
+    assert done.stdout.strip() == "False"
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("softsoil_env: compiling the physics kernels"), done.stderr
+    assert str(tmp_path) in lines[0]
+
+
+def test_the_kernels_used_here_are_cached() -> None:
+    gym.make("SoftSoil/LAV8x8-v0").reset(seed=0)
+    assert backend.kernels_cached() in (True, None)
+
+
+@pytest.mark.slow
+def test_training_row_runs_ppo_end_to_end() -> None:
+    tr = benchmark.train_rate("SoftSoil/LAV8x8-v0", {}, 2, 1)
+    assert tr.get("missing") is None and tr["rate"] > 0.0 and tr["updates"] == 1
