@@ -56,6 +56,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import copy
+import gc
 import json
 import math
 import os
@@ -420,8 +421,10 @@ def update(agent: Agent, optimizer: torch.optim.Optimizer, buf: Rollout, next_ob
                 a = b_adv[idx]
                 a = (a - a.mean()) / (a.std() + 1e-8)
                 pg_loss = torch.max(-a * ratio, -a * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
-                entropy = d.entropy().sum(-1).mean()
-                (pg_loss - args.ent_coef * entropy).backward()
+                if args.ent_coef:
+                    (pg_loss - args.ent_coef * d.entropy().sum(-1).mean()).backward()
+                else:  # the entropy term is zero: its gradient, zeros, left out
+                    pg_loss.backward()
             finally:
                 v_loss = critic.result()
             nn.utils.clip_grad_norm_(agent.parameters(), args.max_grad_norm, foreach=True)
@@ -526,6 +529,11 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
           file=log, flush=True)
     forced = False
     critic_thread = closing.enter_context(ThreadPoolExecutor(max_workers=1, thread_name_prefix="critic"))
+    # Everything built so far (torch, numba, the envs) lives as long as the run: out of the garbage
+    # collector's full passes, which would otherwise walk it (0.3 s) every few updates.
+    gc.collect()
+    gc.freeze()
+    closing.callback(gc.unfreeze)
     try:  # snap is updated in place after each completed update
         with stop.polled():
             for it in range(start_it, args.num_iterations + 1):
