@@ -215,3 +215,41 @@ def test_the_kernels_used_here_are_cached() -> None:
 def test_training_row_runs_ppo_end_to_end() -> None:
     tr = benchmark.train_rate("SoftSoil/LAV8x8-v0", {}, 2, 1)
     assert tr.get("missing") is None and tr["rate"] > 0.0 and tr["updates"] == 1
+
+
+def test_rollout_buffers_are_the_policys_own() -> None:
+    """The rollout's actor-only forward pass and the log-probabilities computed after it are the
+    agent's own: its actor's means, and Normal's log-probabilities of the actions."""
+    args = pc.Args(num_envs=2, num_steps=8, env_kwargs={"time_limit": 1.0})
+    envs = pc.make_envs(args)
+    try:
+        torch.manual_seed(0)
+        agent = pc.Agent(envs.single_observation_space.shape[0], envs.single_action_space.shape[0], 16)
+        buf = pc.Rollout(8, 2, agent.critic[0].in_features, agent.actor_logstd.shape[1])
+        obs = torch.as_tensor(envs.reset(seed=1)[0], dtype=torch.float32)
+
+        class Never:
+            requested = False
+
+        pc.rollout(envs, agent, buf, obs, torch.zeros(2), Never())  # type: ignore[arg-type]
+        pc.update(agent, torch.optim.SGD(agent.parameters(), lr=0.0), buf, obs, args, 1, _Inline())
+        with torch.no_grad():
+            # MKL's matrix products may round differently with the operands' rows and alignment: the
+            # means to float32 precision, the log-probabilities of those means exactly.
+            assert torch.allclose(buf.mean, agent.actor_mean(buf.obs), rtol=1e-5, atol=1e-7)
+            scale = agent.actor_logstd.expand_as(buf.mean).exp()
+            want = torch.distributions.Normal(buf.mean, scale).log_prob(buf.act).sum(-1)
+            assert torch.equal(buf.logp, want)
+    finally:
+        envs.close()
+
+
+class _Inline:
+    """A one-thread stand-in for the update's critic thread."""
+
+    def submit(self, fn, *args):  # type: ignore[no-untyped-def]
+        from concurrent.futures import Future
+
+        f: Future = Future()
+        f.set_result(fn(*args))
+        return f

@@ -328,6 +328,7 @@ class Rollout:
         self.steps, self.envs = steps, envs
         self.obs = torch.zeros((steps, envs, n_obs))
         self.act = torch.zeros((steps, envs, n_act))
+        self.mean = torch.zeros((steps, envs, n_act))
         self.logp, self.rew, self.val = (torch.zeros((steps, envs)) for _ in range(3))
         self.term, self.done, self.valid = (torch.zeros((steps, envs)) for _ in range(3))
 
@@ -338,29 +339,31 @@ def rollout(envs: Any, agent: Agent, buf: Rollout, next_obs: torch.Tensor, reset
     ``stop`` is requested); returns the next observation, which sub-envs only reset at the next step,
     and the returns and distances [m] of the episodes that ended.
 
-    The policy's forward pass is the actor's alone (the values of the rollout's observations are
-    computed after it, in one batch: :func:`update`), its action drawn as
-    :meth:`torch.distributions.Normal.sample` draws it and its log-probability as
-    :meth:`~torch.distributions.Normal.log_prob` computes it, with the standard deviation taken
-    once (the parameters do not change during a rollout).
+    The policy's forward pass is the actor's alone, its layers called directly (the values of
+    the rollout's observations and the actions' log-probabilities are computed after it, in one
+    batch each: :func:`update`), its action drawn as :meth:`torch.distributions.Normal.sample`
+    draws it, with the standard deviation taken once (the parameters do not change during a
+    rollout).
     """
     low = torch.as_tensor(envs.single_action_space.low)
     high = torch.as_tensor(envs.single_action_space.high)
     returns: list[float] = []
     distances: list[float] = []
+    layers = [(m.weight, m.bias) if isinstance(m, nn.Linear) else None for m in agent.actor_mean]
+    if not all(isinstance(m, (nn.Linear, nn.Tanh)) for m in agent.actor_mean):
+        raise TypeError(f"actor of layers {list(agent.actor_mean)}: expected Linear and Tanh layers")
     with torch.no_grad():
         scale = agent.actor_logstd.exp()
-        var2 = 2 * scale ** 2
-        log_scale = scale.log()
-        log_root_2pi = math.log(math.sqrt(2 * math.pi))
         for t in range(buf.steps):
             if stop.requested:
                 break
             buf.obs[t] = next_obs
             torch.sub(1.0, resetting, out=buf.valid[t])
-            mean = agent.actor_mean(next_obs)
+            mean = next_obs
+            for layer in layers:
+                mean = torch.tanh(mean) if layer is None else nn.functional.linear(mean, *layer)
             action = torch.normal(mean, scale.expand_as(mean))
-            buf.logp[t] = (-((action - mean) ** 2) / var2 - log_scale - log_root_2pi).sum(-1)
+            buf.mean[t] = mean
             buf.act[t] = action
             o, r, term, trunc, info = envs.step(torch.clamp(action, low, high).numpy())
             next_obs = torch.as_tensor(o, dtype=torch.float32)
@@ -392,6 +395,10 @@ def update(agent: Agent, optimizer: torch.optim.Optimizer, buf: Rollout, next_ob
         # The value after step t is the value at step t + 1 (at an episode's end, of its final
         # observation: NEXT_STEP feeds it to the reset-only step), and after the last step, of next_obs.
         nval = values[1:]
+        # The log-probability of each action under the rollout's policy, as Normal.log_prob computes it.
+        scale = agent.actor_logstd.exp().expand_as(buf.mean)
+        buf.logp.copy_((-((buf.act - buf.mean) ** 2) / (2 * scale ** 2) - scale.log()
+                        - math.log(math.sqrt(2 * math.pi))).sum(-1))
     adv = advantages(buf.rew, buf.val, nval, buf.term, buf.done, args.gamma, args.gae_lambda)
     ret = adv + buf.val
     keep = buf.valid.reshape(-1) > 0
