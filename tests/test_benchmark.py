@@ -11,8 +11,10 @@ from softsoil_env.studies import accuracy, benchmark
 
 
 def test_rates_are_positive_and_count_resets() -> None:
-    assert benchmark.single_rate("SoftSoil/LAV8x8-v0", 0.2) > 0.0
-    assert benchmark.batched_rate("SoftSoil/LAV8x8-v0", 2, 0.2) > 0.0
+    single = benchmark.single_rate("SoftSoil/LAV8x8-v0", 0.5, time_limit=0.5)
+    assert single["rate"] > 0.0 and single["resets"] >= 1 and 0.0 < single["reset_s"] < single["wall_s"]
+    batched = benchmark.batched_rate("SoftSoil/LAV8x8-v0", 2, 0.5, time_limit=0.5)
+    assert batched["rate"] > 0.0 and batched["resets"] >= 2 and 0.0 < batched["reset_s"] < batched["cpu_s"]
 
 
 def test_worker_reports_memory(capsys: pytest.CaptureFixture[str]) -> None:
