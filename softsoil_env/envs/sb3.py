@@ -86,7 +86,8 @@ class SB3VecEnv(VecEnv):
         dones = terminated | truncated
         self._returns += rewards
         self._lengths += 1
-        infos: list[dict[str, Any]] = [{k: info[k][i] for k in INFO_KEYS} for i in range(self.num_envs)]
+        columns = [info[k] for k in INFO_KEYS]
+        infos: list[dict[str, Any]] = [{k: c[i] for k, c in zip(INFO_KEYS, columns)} for i in range(self.num_envs)]
         for i in np.flatnonzero(dones):
             d = infos[i]
             final = info["final_info"]
