@@ -130,6 +130,8 @@ def test_a_copy_of_a_copy_after_autoresets_resumes_bit_for_bit() -> None:
 
 
 def test_queue_items_are_each_taken_once() -> None:
+    """Thread 0 takes its own range from the front, then steals the others' from their backs: every
+    item once, whatever the order the threads come in."""
     batch = EpisodeBatch(make_spec(**ENV_IDS["SoftSoil/LAV8x8-v0"]), 6)
     for i in range(6):
         batch.begin(i, np.random.default_rng(i))
@@ -137,14 +139,18 @@ def test_queue_items_are_each_taken_once() -> None:
     items = np.array([4, 1, 5, 0, 2, 3], dtype=np.int64)
     counts = np.full(6, 2, dtype=np.int64)
     before = s.count.copy()
-    counter = np.zeros(1, dtype=np.int64)
-    taken_a, taken_b = np.empty(6, dtype=np.int64), np.empty(6, dtype=np.int64)
-    ka = s.run_queue(items, counts, counter, batch.params, taken_a, 2)
-    kb = s.run_queue(items, counts, counter, batch.params, taken_b)
-    assert (ka, kb) == (2, 4)
-    assert sorted([*taken_a[:ka], *taken_b[:kb]]) == list(range(6))
+    ranges = backend.queue_ranges(6, 2)
+    taken_a, taken_b, taken_c = (np.empty(6, dtype=np.int64) for _ in range(3))
+    ka = s.run_queue(items, counts, ranges, 0, batch.params, taken_a, 2)
+    kb = s.run_queue(items, counts, ranges, 1, batch.params, taken_b, 2)
+    kc = s.run_queue(items, counts, ranges, 0, batch.params, taken_c)
+    assert (ka, kb, kc) == (2, 2, 2)
+    assert list(taken_a[:2]) == [4, 1] and list(taken_b[:2]) == [0, 2]  # its own range, from the front
+    assert list(taken_c[:2]) == [5, 3]  # thread 0's last one, then thread 1's, stolen from its back
     assert np.array_equal(s.count - before, counts)
-    assert s.run_queue(items, counts, counter, batch.params, taken_b) == 0  # nothing left
+    assert s.run_queue(items, counts, ranges, 1, batch.params, taken_b) == 0  # nothing left
+    with pytest.raises(ValueError, match="items among"):
+        backend.queue_ranges(-1, 2)
 
 
 def test_cell_segments_written_in_place_are_the_centres_segments() -> None:

@@ -50,7 +50,7 @@ from ..layout import (
 )
 from ..params import P_SLIP_THR, G, ParameterError
 from ..physics import soil_tire as st
-from ..physics.backend import SimStorage, specialised
+from ..physics.backend import SimStorage, queue_ranges, specialised
 from ..physics.simulation import POWER_FLOOR, Simulation
 from . import task
 from .spec import CTIS_SPEED_TABLE, EpisodeDraw, EpisodeSpec, action_of_wheel, inflation_target, torque_action_map
@@ -286,39 +286,41 @@ class EpisodeBatch:
     def _run(self, items: IntArray, substeps: IntArray, during: Callable[[], None] | None,
              stepped: bool = False) -> None:
         """Run the queue of ``substeps[j]`` substeps of slot ``items[j]``, shared among up to
-        :attr:`threads` threads (this one included); ``during`` runs in this thread first, while
-        the others take items (its exception, if any, raised once the queue is done). With
-        ``stepped`` (a control step) each thread then computes the task of the slots it took."""
+        :attr:`threads` threads (this one included, thread 0: :func:`~softsoil_env.physics.backend.queue_ranges`);
+        ``during`` runs in this thread first, while the others take items (its exception, if any,
+        raised once the queue is done). With ``stepped`` (a control step) each thread then computes
+        the task of the slots it took."""
         s = self.storage
-        counter = np.zeros(1, dtype=np.int64)
         n_threads = min(self.threads, len(items) // (PARALLEL_MIN_SLOTS // 2))
         if n_threads < 2 or not s.compiled(items):
             try:
                 if during is not None:
                     during()
             finally:
-                self._work(items, substeps, counter, stepped)
+                self._work(items, substeps, queue_ranges(len(items), 1), 0, stepped)
             return
         if self._pool is None:
-            self._work(items[:0], substeps[:0], np.zeros(1, dtype=np.int64), stepped)  # compiled here, first
+            self._work(items[:0], substeps[:0], queue_ranges(0, 1), 0, stepped)  # compiled here, first
             self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="softsoil")
-        futures = [self._pool.submit(self._work, items, substeps, counter, stepped) for _ in range(n_threads - 1)]
+        ranges = queue_ranges(len(items), n_threads)
+        futures = [self._pool.submit(self._work, items, substeps, ranges, k, stepped) for k in range(1, n_threads)]
         try:
             if during is not None:
                 # One item first, with the GIL released: the other threads need it to start.
-                self._work(items, substeps, counter, stepped, limit=1)
+                self._work(items, substeps, ranges, 0, stepped, limit=1)
                 during()
         finally:
-            self._work(items, substeps, counter, stepped)
+            self._work(items, substeps, ranges, 0, stepped)
             for f in futures:
                 f.result()
 
-    def _work(self, items: IntArray, substeps: IntArray, counter: IntArray, stepped: bool, limit: int = -1) -> None:
-        """One thread's share of :meth:`_run`: items taken from the queue until none is left (or
+    def _work(self, items: IntArray, substeps: IntArray, ranges: IntArray, thread: int, stepped: bool,
+              limit: int = -1) -> None:
+        """Thread ``thread``'s share of :meth:`_run`: items taken from the queue until none is left (or
         ``limit`` taken), then (``stepped``) the task and readings of the slots taken."""
         s = self.storage
         taken = np.empty(len(items), dtype=np.int64)
-        k = s.run_queue(items, substeps, counter, self.params, taken, limit)
+        k = s.run_queue(items, substeps, ranges, thread, self.params, taken, limit)
         if stepped and k:
             self._after(taken[:k], s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
                         self.vehicle_readings, True)

@@ -528,12 +528,13 @@ class SimStorage:
         for v in vehicles:
             v.read_state()
 
-    def run_queue(self, items: IntArray, substeps: IntArray, counter: IntArray, params: SimulationParams,
-                  taken: IntArray, limit: int = -1) -> int:
+    def run_queue(self, items: IntArray, substeps: IntArray, ranges: IntArray, thread: int,
+                  params: SimulationParams, taken: IntArray, limit: int = -1) -> int:
         """Work through a queue: ``substeps[j]`` substeps of slot ``items[j]`` (as :meth:`advance`) for
-        each item ``j`` taken from ``counter[0]`` (an int64 array, incremented per item taken), until
-        none is left or ``limit`` items are taken (< 0: no limit); the slots this call took are
-        written to ``taken`` (as long as ``items``), their number returned.
+        each item ``j`` that thread ``thread`` takes from the :func:`queue_ranges` ``ranges`` (its own
+        range first, then the others'), until none is left or ``limit`` items are taken (< 0: no
+        limit); the slots this call took are written to ``taken`` (as long as ``items``), their
+        number returned.
 
         With the C handles (:meth:`compiled`) several threads may run the same queue at once
         (:func:`queue_kernel`: each item is taken once, atomically, with no GIL held);
@@ -542,12 +543,13 @@ class SimStorage:
         if self.compiled(items):
             args = self._kernel_args(params)
             if self._queue is None:
-                self._queue = specialised(queue_kernel, items, substeps, counter, taken, -1, *args)
-            return int(self._queue(items, substeps, counter, taken, int(limit), *args))
+                self._queue = specialised(queue_kernel, items, substeps, ranges, 0, taken, -1, *args)
+            return int(self._queue(items, substeps, ranges, int(thread), taken, int(limit), *args))
         k = 0
-        while counter[0] < items.shape[0] and k != limit:
-            j = int(counter[0])
-            counter[0] = j + 1
+        while k != limit:
+            j = int(_take_item(ranges, int(thread)))
+            if j < 0:
+                break
             self.advance(items[j:j + 1], int(substeps[j]), params)
             taken[k] = items[j]
             k += 1
@@ -598,16 +600,30 @@ def _call_step_typing(typingctx: Any, fn: Any, space: Any, dt: Any) -> Any:
     return sig, codegen
 
 
-def _take_typing(typingctx: Any, counter: Any) -> Any:
-    """The next item of a work queue: ``counter[0]``, incremented by one in the same atomic
-    instruction, so that threads sharing ``counter`` (an int64 array) never take the same item."""
-    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+def _load_word_typing(typingctx: Any, words: Any, i: Any) -> Any:
+    """``words[i]`` (an int64 array), read atomically: a word that other threads change."""
+    if not (isinstance(words, types.Array) and words.dtype == types.int64 and isinstance(i, types.Integer)):
         return None
-    sig = types.int64(counter)
+    sig = types.int64(words, types.intp)
 
     def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
         ary = context.make_array(sig.args[0])(context, builder, value=args[0])
-        return builder.atomic_rmw("add", ary.data, ir.Constant(ir.IntType(64), 1), "monotonic")
+        return builder.load_atomic(builder.gep(ary.data, [args[1]]), "monotonic", 8)
+
+    return sig, codegen
+
+
+def _swap_word_typing(typingctx: Any, words: Any, i: Any, expected: Any, new: Any) -> Any:
+    """Set ``words[i]`` to ``new`` if it still holds ``expected``, in one atomic instruction
+    (compare-and-swap); whether it did."""
+    if not (isinstance(words, types.Array) and words.dtype == types.int64 and isinstance(i, types.Integer)):
+        return None
+    sig = types.boolean(words, types.intp, types.int64, types.int64)
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        pair = builder.cmpxchg(builder.gep(ary.data, [args[1]]), args[2], args[3], "monotonic", "monotonic")
+        return builder.extract_value(pair, 1)
 
     return sig, codegen
 
@@ -635,7 +651,8 @@ def _store_typing(typingctx: Any, address: Any, value: Any) -> Any:
 
 _call_each: Any = intrinsic(_call_each_typing)
 _call_step: Any = intrinsic(_call_step_typing)
-_take: Any = intrinsic(_take_typing)
+_load_word: Any = intrinsic(_load_word_typing)
+_swap_word: Any = intrinsic(_swap_word_typing)
 _load: Any = intrinsic(_load_typing)
 _store: Any = intrinsic(_store_typing)
 
@@ -759,32 +776,69 @@ def advance_kernel(slots: IntArray, n_substeps: int, each: np.uint64, step: np.u
                       body_ptr, fields, in_place, ks)
 
 
+#: Bits of a queue range's word (:func:`queue_ranges`) that hold its back; the front is above them.
+_RANGE_BITS = 32
+_RANGE_MASK = (1 << _RANGE_BITS) - 1
+
+
+def queue_ranges(n_items: int, n_threads: int) -> IntArray:
+    """The ranges of a work queue of ``n_items`` items among ``n_threads`` threads: thread ``k`` owns
+    the items ``[front, back)`` of word ``k`` (its front above :data:`_RANGE_BITS` bits, its back
+    below), consecutive items in equal shares, so that two threads rarely work on neighbouring
+    slots at once (whose rows of the storage's arrays share cache lines)."""
+    if not 0 <= n_items <= _RANGE_MASK or n_threads < 1:
+        raise ValueError(f"a queue of {n_items} items among {n_threads} threads: expected 0..{_RANGE_MASK} and >= 1")
+    cuts = [k * n_items // n_threads for k in range(n_threads + 1)]
+    return np.array([(cuts[k] << _RANGE_BITS) | cuts[k + 1] for k in range(n_threads)], dtype=np.int64)
+
+
 @nb.njit(cache=True, nogil=True)
-def queue_kernel(items: IntArray, substeps: IntArray, counter: IntArray, taken: IntArray, limit: int,
+def _take_item(ranges: IntArray, k: int) -> int:
+    """The next item for thread ``k``: the front of its own range, or else the back of another's
+    (stolen, the threads after it first); -1 when none is left. Each item is taken once: a range
+    changes only by compare-and-swap of its whole word."""
+    n = ranges.shape[0]
+    for d in range(n):
+        r = (k + d) % n
+        while True:
+            word = _load_word(ranges, r)
+            front = word >> _RANGE_BITS
+            back = word & _RANGE_MASK
+            if front >= back:
+                break
+            if d == 0:
+                if _swap_word(ranges, r, word, ((front + 1) << _RANGE_BITS) | back):
+                    return front
+            elif _swap_word(ranges, r, word, (front << _RANGE_BITS) | (back - 1)):
+                return back - 1
+    return -1
+
+
+@nb.njit(cache=True, nogil=True)
+def queue_kernel(items: IntArray, substeps: IntArray, ranges: IntArray, thread: int, taken: IntArray, limit: int,
                  each: np.uint64, step: np.uint64, get_iterator: np.uint64, set_iterator: np.uint64,
                  c_io_base: np.uint64, c_io32: npt.NDArray[np.int32], space_ptr: UIntArray, body_ptr: UIntArray,
                  fields: UIntArray, in_place: IntArray, ks: KernelState) -> int:
     """:func:`advance_kernel` of a work queue: ``substeps[j]`` substeps of slot ``items[j]`` for each
-    item ``j`` this thread takes (``counter[0]``, atomically), until none is left or it has taken
-    ``limit`` (< 0: no limit); the slots it took are written to ``taken``, their number returned.
+    item ``j`` this thread (number ``thread`` of the :func:`queue_ranges` ``ranges``) takes
+    (:func:`_take_item`), until none is left or it has taken ``limit`` (< 0: no limit); the slots it
+    took are written to ``taken``, their number returned.
 
     Any number of threads may run it on the same queue at once: each item is taken by
     exactly one, and the slots never interact, so the results do not depend on which
     thread takes which item, or in what order.
     """
     ks = unmanaged(ks)
-    n = items.shape[0]
     k = 0
     while k != limit:
-        j = _take(counter)
-        if j >= n:
+        j = _take_item(ranges, thread)
+        if j < 0:
             break
         _advance_slot(items[j], substeps[j], each, step, get_iterator, set_iterator, c_io_base, c_io32,
                       space_ptr, body_ptr, fields, in_place, ks)
         taken[k] = items[j]
         k += 1
     return k
-
 
 _ANNOUNCED: list[bool] = []
 
