@@ -174,9 +174,8 @@ class EpisodeBatch:
         settling of all of them shared among the threads: the same episodes, bit for bit."""
         t0 = time.thread_time()
         pending = [self._prepare(*b) for b in begins]
-        items = np.array([sim.slot for sim, _ in pending], dtype=np.int64)
-        counts = np.array([sim.settle_substeps for sim, _ in pending], dtype=np.int64)
-        self._run(items, counts, None)
+        for n in sorted({sim.settle_substeps for sim, _ in pending} - {0}):  # one count: the spec's
+            self._run(np.array([sim.slot for sim, _ in pending if sim.settle_substeps == n], dtype=np.int64), n, None)
         sims = [self._finish(sim, draw) for sim, draw in pending]
         self._count_begun(len(sims), t0)
         return sims
@@ -279,26 +278,30 @@ class EpisodeBatch:
                 begun.append(self._finish(sim, draw))
             self._count_begun(len(begun), t0)
 
-        self._run(slots, np.full(len(slots), self.substeps, dtype=np.int64), begin_all if begins else None,
-                  stepped=True)
+        self._run(slots, self.substeps, begin_all if begins else None, stepped=True)
         return begun
 
-    def _run(self, items: IntArray, substeps: IntArray, during: Callable[[], None] | None,
+    def _run(self, items: IntArray, n_substeps: int, during: Callable[[], None] | None,
              stepped: bool = False) -> None:
-        """Run the queue of ``substeps[j]`` substeps of slot ``items[j]``, shared among up to
-        :attr:`threads` threads (this one included, thread 0: :func:`~softsoil_env.physics.backend.queue_ranges`);
+        """Run ``n_substeps`` substeps of each slot of ``items``, shared among up to :attr:`threads`
+        threads as a queue (this one included, thread 0: :func:`~softsoil_env.physics.backend.queue_ranges`);
         ``during`` runs in this thread first, while the others take items (its exception, if any,
         raised once the queue is done). With ``stepped`` (a control step) each thread then computes
         the task of the slots it took."""
         s = self.storage
         n_threads = min(self.threads, len(items) // (PARALLEL_MIN_SLOTS // 2))
-        if n_threads < 2 or not s.compiled(items):
+        if n_threads < 2 or not s.compiled(items):  # all in this thread, in one compiled call
             try:
                 if during is not None:
                     during()
             finally:
-                self._work(items, substeps, queue_ranges(len(items), 1), 0, stepped)
+                if len(items):
+                    s.advance(items, n_substeps, self.params)
+                    if stepped:
+                        self._after(items, s.count, self.params.physics_dt, self.inputs, self.task,
+                                    self.wheel_readings, self.vehicle_readings, True)
             return
+        substeps = np.full(len(items), n_substeps, dtype=np.int64)
         if self._pool is None:
             self._work(items[:0], substeps[:0], queue_ranges(0, 1), 0, stepped)  # compiled here, first
             self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="softsoil")
@@ -394,6 +397,8 @@ class EpisodeBatch:
         (:data:`BOOL_KEYS`) 0-d ``bool`` arrays: Gymnasium's ``SyncVectorEnv`` stacks ``np.bool_``
         scalars into object arrays and TorchRL refuses Python bools, while both take 0-d arrays.
         """
+        if slot is not None and isinstance(stepped, bool):
+            return self._slot_info(stepped, slot)
         sel: Any = slice(None) if slot is None else slot
         s = self.storage
         terms = self.task.terms[sel].copy()
@@ -434,6 +439,45 @@ class EpisodeBatch:
         if slot is not None:  # the flags as 0-d bool arrays (see the docstring)
             for key in BOOL_KEYS:
                 info[key] = np.asarray(info[key])
+        return info
+
+
+    def _slot_info(self, stepped: bool, slot: int) -> dict[str, Any]:
+        """:meth:`info` of one slot (the single env's every step), the same values with fewer
+        arrays: its scalars taken straight from the storage (a numpy scalar is a copy), its
+        arrays fresh copies, its booleans 0-d views of one fresh array."""
+        s = self.storage
+        terms = self.task.terms[slot].copy()
+        bools = np.empty(1 + len(task.FLAG_KEYS), dtype=np.bool_)
+        bools[1:] = self.task.flags[slot]
+        if not stepped:
+            terms[...] = 0.0
+            bools[1:] = False
+        hull = s.state[slot, HULL]
+        axle = s.state[slot, FIRST_WHEEL]
+        info: dict[str, Any] = dict(zip(REWARD_KEYS, terms))
+        info["time_s"] = s.count[slot] * self.params.physics_dt
+        info["position_m"] = axle[B_X]
+        info["speed_mps"] = hull[B_VX]
+        info["pitch_rad"] = hull[B_ANGLE]
+        info["gvw_klb"] = self._gvw_klb[slot]
+        info["terrain_id"] = self._terrain_ids(slot, axle[B_X])
+        if self._tow_info:
+            info["tow_force_N"] = s.scalars[slot, SC_TOW_FORCE]
+            info["tow_work_J"] = s.scalars[slot, SC_TOW_WORK]
+        if self._slope_info:
+            info["slope_grade_rad"] = self._slope_grade[slot]
+        if self.inflation:
+            info["inflation_Pa"] = s.tire_table[slot, :, st.R_INFLATION].copy()
+        if self._layout_info:
+            info["segment_starts_m"], info["segment_terrain_ids"] = self._layout(slot)
+        info.update(zip(WHEEL_READINGS, self.wheel_readings[slot].copy()))
+        vehicle = self.vehicle_readings[slot]
+        info.update(zip(VEHICLE_READINGS, vehicle))
+        bools[0] = vehicle[VR_EXCESS] > 0.0
+        info["excess_slip"] = bools[0, ...]
+        for k, key in enumerate(task.FLAG_KEYS):
+            info[key] = bools[1 + k, ...]
         return info
 
 
