@@ -290,7 +290,7 @@ class EpisodeBatch:
         the task of the slots it took."""
         s = self.storage
         n_threads = min(self.threads, len(items) // (PARALLEL_MIN_SLOTS // 2))
-        if n_threads < 2 or not s.compiled(items):  # all in this thread, in one compiled call
+        if n_threads < 2 or not s.compiled(items):  # all in this thread, in one call
             try:
                 if during is not None:
                     during()
@@ -453,15 +453,14 @@ class EpisodeBatch:
         if not stepped:
             terms[...] = 0.0
             bools[1:] = False
-        hull = s.state[slot, HULL]
-        axle = s.state[slot, FIRST_WHEEL]
+        state = s.state
         info: dict[str, Any] = dict(zip(REWARD_KEYS, terms))
         info["time_s"] = s.count[slot] * self.params.physics_dt
-        info["position_m"] = axle[B_X]
-        info["speed_mps"] = hull[B_VX]
-        info["pitch_rad"] = hull[B_ANGLE]
+        info["position_m"] = x = state[slot, FIRST_WHEEL, B_X]
+        info["speed_mps"] = state[slot, HULL, B_VX]
+        info["pitch_rad"] = state[slot, HULL, B_ANGLE]
         info["gvw_klb"] = self._gvw_klb[slot]
-        info["terrain_id"] = self._terrain_ids(slot, axle[B_X])
+        info["terrain_id"] = self._terrain_ids(slot, x)
         if self._tow_info:
             info["tow_force_N"] = s.scalars[slot, SC_TOW_FORCE]
             info["tow_work_J"] = s.scalars[slot, SC_TOW_WORK]
