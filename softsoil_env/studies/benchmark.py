@@ -10,8 +10,8 @@ physics (soil-tire model, terrain memory, multi-pass), for
 each measured in a fresh subprocess, with its peak resident memory above that of a
 process that only imported the packages (per env for a batch), and the marginal
 memory of one more env (between the smallest and the largest batch). The single env
-and the peer run on one thread; the batched env shares its wheel kernel among
-``--threads`` numba threads (default: all cores) from 8 envs up.
+and the peer run on one thread; the batched env shares its physics among ``--threads``
+threads (default: all cores) from 8 envs up.
 Each row also gives the resets per second, a reset's mean cost [ms] (wall time of
 ``reset()`` for the single env; for the batched env the CPU time of the thread that
 begins the episode) and the share of the time spent in resets, and a line splits a
