@@ -429,7 +429,6 @@ class SimStorage:
         self.c_io32 = self.c_io.view(np.int32)
         self._c = c_functions()
         self.space_ptr = np.zeros(n, dtype=np.uint64)
-        self._all_bound = False  # whether every slot has its cpSpace address (set in bind)
         #: Each slot's chipmunk body addresses (body order) and whether the compiled step reads
         #: and writes them in place (1; :func:`body_fields`, checked per vehicle in :meth:`bind`).
         self.body_ptr = np.zeros((n, N_BODIES), dtype=np.uint64)
@@ -470,7 +469,6 @@ class SimStorage:
         self.io_layout[slot] = vehicle.io_layout
         self.suspension[slot] = vehicle.suspension
         self.space_ptr[slot] = vehicle.bind_c_io(self.c_io[slot]) if self._c is not None else 0
-        self._all_bound = bool(self.space_ptr.all())
         self.in_place[slot] = 0
         if not self._fields_found or self.space_ptr[slot] == 0:
             return
@@ -485,7 +483,7 @@ class SimStorage:
     def compiled(self, slots: IntArray) -> bool:
         """Whether ``slots`` are stepped in compiled code (every one has its C handles): then any
         number of threads may run :meth:`advance` or :meth:`run_queue` on distinct slots at once."""
-        return self._c is not None and (self._all_bound or bool(np.all(self.space_ptr[slots])))
+        return self._c is not None and (bool(self.space_ptr.all()) or bool(np.all(self.space_ptr[slots])))
 
     def _kernel_args(self, params: SimulationParams) -> tuple[Any, ...]:
         """The compiled kernels' arguments after the slots (C entry points, I/O blocks, kernel state)."""
