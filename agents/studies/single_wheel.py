@@ -646,13 +646,14 @@ def main(argv: list[str] | None = None) -> int:
 
     load_kn: float = args.load_kn
     try:  # the single-wheel env's ranges: the loads and pressures where the rig's physics was shown to hold
+        tire = _sized_tire(config.load_tire(args.tire), args.radius_m, args.width_m, args.rigid)
         custom = args.radius_m is not None or args.width_m is not None
         lo, hi, note = load_range_kn(config.load_tire(args.tire), args.radius_m, args.width_m) if custom else \
             (*LOAD_KN_RANGE, f"the single-wheel env's range; {LOAD_NOTE}")
         check_number("--load-kn", load_kn, lo, hi, unit="kN", note=note, lo_open=custom)
         if args.inflation_kpa is not None:
             check_number("--inflation-kpa", args.inflation_kpa, *INFLATION_KPA_RANGE, unit="kPa")
-    except ParameterError as err:
+    except (ParameterError, RigError) as err:
         return cli_error(PROG, str(err))
     if args.passes < 1:
         return cli_error(PROG, f"--passes = {args.passes!r}: expected an integer >= 1")
@@ -669,7 +670,6 @@ def main(argv: list[str] | None = None) -> int:
     inflation = None if args.inflation_kpa is None else config.kpa_to_pa(args.inflation_kpa)
     try:
         slips = slip_grid(args.slip_step)
-        tire = _sized_tire(config.load_tire(args.tire), args.radius_m, args.width_m, args.rigid)
         names = config.list_presets("terrains") if args.terrain == "all" else [args.terrain]
         terrains: list[TerrainParams] = [config.load_terrain(n) for n in names]
     except (ParameterError, RigError) as err:
