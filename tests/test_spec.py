@@ -72,7 +72,7 @@ def _key(d: EpisodeDraw) -> tuple:
 def test_the_same_seed_draws_the_same_episode_other_seeds_others_in_range() -> None:
     """A draw is a function of the generator's seed: the same seed, the same weight, speed, soil scatter
     and course; five seeds, five weights and speeds, all inside their ranges."""
-    spec = make_spec(mixed_terrains=["dry_sand", "lean_clay", "snow"], gvw_klb=(24.0, 32.0),
+    spec = make_spec(mixed_terrains=["dry_sand", "lean_clay", "sandy_loam"], gvw_klb=(24.0, 32.0),
                      initial_speed=(0.0, 3.0), course_length=200.0)
     a, b = spec.draw(np.random.default_rng(7)), spec.draw(np.random.default_rng(7))
     assert _key(a) == _key(b)
@@ -139,24 +139,28 @@ def test_action_of_wheel_follows_the_action_groups(mode: str, expected: list[int
     ({"render_mode": "ascii"}, "ascii"),
     ({"soil_scatter": 2.0}, "soil_scatter"),
     ({"pitch_limit_deg": -1.0}, "pitch_limit"),
-    ({"physics_dt": 0.02}, r"physics_dt = 0\.02: expected 0\.001\.\.0\.01 s"),
+    ({"physics_dt": 0.02}, r"physics_dt = 0\.02: expected 0\.001\.\.0\.005 s"),
     ({"physics_dt": 0.0101}, r"physics_dt = 0\.0101"),
-    ({"physics_dt": 5e-5}, r"physics_dt = 5e-05: expected 0\.001\.\.0\.01"),
+    ({"physics_dt": 5e-5}, r"physics_dt = 5e-05: expected 0\.001\.\.0\.005"),
     ({"control_hz": 200.0}, r"control_hz = 200\.0: expected 2\.\.100 Hz"),
     ({"initial_speed": 31.0}, r"initial_speed = 31\.0: expected -30\.\.30 m/s"),
-    ({"initial_speed": (-45.0, 5.0)}, r"initial_speed = \(-45\.0, 5\.0\): expected -30\.\.30"),
+    ({"initial_speed": (-45.0, 5.0)}, r"initial_speed = \(-45\.0, 5\.0\): expected a \(low, high\) "
+                                      r"pair of numbers with -30 <= low <= high <= 30 m/s"),
     ({"initial_speed": (0.0, 35.0)}, r"initial_speed = \(0\.0, 35\.0\)"),
-    ({"max_torque": 25000.0}, r"max_torque = 25000\.0: expected 0\.\.20000 N m"),
+    ({"max_torque": 25000.0}, r"max_torque = 25000\.0: expected > 0 and <= 20000 N m"),
     ({"gvw_klb": 1000.0}, r"gvw_klb = 1000\.0: expected .* klb"),
-    ({"gvw_klb": (24.0, 500.0)}, r"gvw_klb = \(24\.0, 500\.0\): expected weights 16\.\.40 klb"),
-    ({"gvw_klb": (0.5, 28.0)}, r"gvw_klb = \(0\.5, 28\.0\): expected weights 16\.\.40 klb"),
-    ({"gvw_klb": 41.0}, r"gvw_klb = 41\.0: expected weights 16\.\.40 klb"),
-    ({"inflation_kpa": 0.0}, r"inflation_kpa = 0\.0: expected None .* or 60\.\.400 kPa"),
+    ({"gvw_klb": (24.0, 500.0)}, r"gvw_klb = \(24\.0, 500\.0\): expected a \(low, high\) "
+                                 r"pair of numbers with 16 <= low <= high <= 40 klb"),
+    ({"gvw_klb": (0.5, 28.0)}, r"gvw_klb = \(0\.5, 28\.0\): expected a \(low, high\) "
+                               r"pair of numbers with 16 <= low <= high <= 40 klb"),
+    ({"gvw_klb": 41.0}, r"gvw_klb = 41\.0: expected 16\.\.40 klb"),
+    ({"inflation_kpa": 0.0}, r"inflation_kpa = 0\.0: expected 60\.\.400 kPa \(or None"),
     ({"control_hz": 3.0}, r"control_hz = 3\.0 with physics_dt = 0\.005 s: expected a control period of a whole"),
     ({"grade_deg": 46.0}, r"grade_deg = 46\.0: expected -15\.\.15 deg"),
-    ({"segment_length": (0, 0)}, r"segment_length = \(0, 0\): expected .*0 < min <= max"),
+    ({"segment_length": (0, 0)}, r"segment_length = \(0, 0\): expected a \(min, max\) "
+                                 r"pair of numbers with 1 <= min <= max"),
     ({"segment_length": (40.0, 15.0)}, r"segment_length = \(40\.0, 15\.0\): expected"),
-    ({"mixed_terrains": "dry_sand"}, r"mixed_terrains = 'dry_sand': expected a sequence of terrain names"),
+    ({"mixed_terrains": "dry_sand"}, r"mixed_terrains = 'dry_sand': expected None or a sequence of terrains"),
 ])
 def test_bad_constructor_arguments_raise_clear_errors(kwargs, needle):
     """Bad arguments raise ParameterError naming the value."""

@@ -435,6 +435,10 @@ class RunningNorm(nn.Module):
     """A running mean and variance of inputs (Chan's parallel update, as Gymnasium's ``RunningMeanStd``),
     as buffers so that they save and load with the weights; :meth:`forward` normalises and clips to ±10."""
 
+    mean: torch.Tensor
+    var: torch.Tensor
+    count: torch.Tensor
+
     def __init__(self, size: int) -> None:
         super().__init__()
         self.register_buffer("mean", torch.zeros(size, dtype=torch.float64))
@@ -497,8 +501,10 @@ class ActorCritic(nn.Module):
             for size, default in zip(spec.heads, (spec.default_mode, PRESSURE_MODES.index("hold"))):
                 bias[start + default] = math.log(spec.default_prob * (size - 1) / (1.0 - spec.default_prob))
                 start += size
+            last = self.actor[-1]
+            assert isinstance(last, nn.Linear)
             with torch.no_grad():
-                self.actor[-1].bias.copy_(bias)
+                last.bias.copy_(bias)
 
     def mean(self, x: torch.Tensor) -> torch.Tensor:
         """The deterministic action: the Gaussian's (tanh-bounded) mean, or each head's likeliest choice."""

@@ -522,7 +522,7 @@ def train(settings: TrainSettings, out: str | Path, *, resume: bool = False, ove
     state, old_meta = None, {}
     if resume:
         try:
-            state = torch.load(out / RESUME_FILE, map_location="cpu", weights_only=False)
+            state = torch.load(out / RESUME_FILE, map_location="cpu", weights_only=True)
             old_meta = read_yaml_file(out / META_FILE, "--resume")
         except FileNotFoundError:
             raise AgentError(f"--resume: {str(out)!r} has no {RESUME_FILE}: not a run of agents.{PROG}") from None
@@ -564,7 +564,7 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
         atomic_write_text(out / CONFIG_FILE, yaml.safe_dump(settings.as_dict(), sort_keys=False))
     S = ppo.num_steps
     t0, start_steps = time.perf_counter(), steps
-    snap = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
+    snap: dict[str, Any] = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
             "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": start_it - 1, "steps": steps,
             "wall": wall0, "rows": list(rows), "generation": generation}
     print(f"{PROG}: training from step {steps} (pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log,

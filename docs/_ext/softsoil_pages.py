@@ -36,7 +36,7 @@ _PRESET_KINDS = ("terrains", "tires", "vehicles", "scenarios", "randomisation")
 
 
 def page_name(env_id: str) -> str:
-    """The page of an env id: ``SoftSoil/LAV8x8-v1`` -> ``LAV8x8-v0``."""
+    """The page of an env id: ``SoftSoil/LAV8x8-v1`` -> ``LAV8x8-v1``."""
     return env_id.split("/", 1)[-1]
 
 

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 import os
+import time
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -48,11 +50,11 @@ from ..layout import (
 )
 from ..params import P_SLIP_THR, G, ParameterError
 from ..physics import soil_tire as st
-from ..physics.backend import SimStorage, specialised
+from ..physics.backend import SimStorage, queue_ranges, specialised
 from ..physics.simulation import POWER_FLOOR, Simulation
 from . import privileged as pv
 from . import task
-from .spec import CTIS_SPEED_TABLE, EpisodeSpec, action_of_wheel, inflation_target, torque_action_map
+from .spec import CTIS_SPEED_TABLE, EpisodeDraw, EpisodeSpec, action_of_wheel, inflation_target, torque_action_map
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -60,6 +62,8 @@ IntArray = npt.NDArray[np.int64]
 #: Batches of at least this many stepping episodes are split among threads (one per
 #: core by default, :attr:`EpisodeBatch.threads`); the results are the same.
 PARALLEL_MIN_SLOTS = 8
+#: A new episode to begin: its slot, the generator it is drawn from and its reset options.
+Begin = tuple[int, np.random.Generator, "dict[str, Any] | None"]
 #: Per-wheel readings of ``info``, by key, in the row order of :attr:`EpisodeBatch.wheel_readings`.
 WHEEL_READINGS = ("slip", "slip_unloaded", "sinkage_m", "depth_m", "tire_deflection_m", "load_N", "drawbar_pull_N",
                   "motion_resistance_N", "torque_Nm", "tractive_efficiency")
@@ -75,6 +79,70 @@ BOOL_KEYS = ("excess_slip", *task.FLAG_KEYS)
 VR_TE, VR_MEAN_SLIP, VR_MEAN_DEPTH, VR_ENERGY, VR_BELLY_LOAD, VR_DP_W = range(len(VEHICLE_READINGS))
 #: Column of EpisodeBatch.vehicle_readings past the info's floats: 1 where a wheel's |slip| passed the threshold.
 VR_EXCESS = len(VEHICLE_READINGS)
+
+
+def action_array(actions: npt.ArrayLike) -> FloatArray:
+    """``actions`` as a float64 array: real numbers only (Python or numpy floats and integers).
+
+    Raises:
+        ValueError: a masked array (its masked entries would be taken as numbers), or entries that
+            are not real numbers: complex, boolean, string or object values (named by their dtype).
+    """
+    if isinstance(actions, np.ma.MaskedArray):
+        raise ValueError(f"actions = {actions!r}: a masked array; expected plain real numbers (no mask)")
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iuf":
+        raise ValueError(f"actions = {actions!r} (dtype {a.dtype}): expected real numbers (floats or integers), not "
+                         f"{_DTYPE_KINDS.get(a.dtype.kind, 'values of dtype ' + str(a.dtype))}")
+    return a.astype(np.float64, copy=False)
+
+
+#: What a refused action array holds, by numpy dtype kind.
+_DTYPE_KINDS = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes", "O": "objects",
+                "M": "dates", "m": "time spans", "V": "raw records"}
+
+
+class StepRecord:
+    """An episode's controls since its start, one row per step (what a copy of the env replays).
+
+    At most ``cap`` rows (the steps of the episode's time limit), grown as needed: what a pickle
+    of the env keeps is bounded by its ``time_limit`` and ``control_hz``.
+    """
+
+    def __init__(self, width: int, cap: int) -> None:
+        self.width = width
+        self.cap = max(1, int(cap))
+        self._rows = np.zeros((0, width))
+        self.n = 0
+
+    @property
+    def full(self) -> bool:
+        """Whether ``cap`` rows are held (the episode reached its time limit)."""
+        return self.n >= self.cap
+
+    def clear(self) -> None:
+        """A new episode: no rows."""
+        self.n = 0
+
+    def append(self, row: npt.ArrayLike) -> None:
+        """Add one step's controls (refused past ``cap``: the caller refuses the step first)."""
+        if self.full:
+            raise ValueError(f"step record full: {self.cap} steps, the episode's time limit")
+        if self.n == len(self._rows):
+            grown = np.zeros((min(max(2 * self.n, 64), self.cap), self.width))
+            grown[:self.n] = self._rows[:self.n]
+            self._rows = grown
+        self._rows[self.n] = row
+        self.n += 1
+
+    def rows(self) -> FloatArray:
+        """The rows held, a copy."""
+        return self._rows[:self.n].copy()
+
+    def extend(self, rows: npt.ArrayLike) -> None:
+        """Add several rows (an unpickled record)."""
+        for row in np.asarray(rows, dtype=np.float64).reshape(-1, self.width):
+            self.append(row)
 
 
 class EpisodeBatch:
@@ -95,6 +163,11 @@ class EpisodeBatch:
         #: Threads that share a large batch's substeps (default: one per core).
         self.threads = max(1, int(threads if threads is not None else (os.cpu_count() or 1)))
         self._pool: ThreadPoolExecutor | None = None
+        #: Episodes begun since the batch was built, and the CPU time [s] of the thread that began
+        #: them (drawn, built, placed, settled and observed: what a reset costs; of the first
+        #: episodes of a batch, begun together, only that thread's share of the settling).
+        self.begun = 0
+        self.begin_seconds = 0.0
         self.n = n
         self.params = spec.sim
         self.substeps = self.params.substeps
@@ -155,9 +228,41 @@ class EpisodeBatch:
 
     def begin(self, slot: int, rng: np.random.Generator, options: dict[str, Any] | None = None) -> Simulation:
         """Draw an episode of the spec from ``rng``, build it in ``slot`` and compute its observation."""
-        spec = self.spec
-        draw = spec.draw(rng, options)
-        sim = spec.start(draw, self.storage, slot)
+        t0 = time.thread_time()
+        sim, draw = self._prepare(slot, rng, options)
+        if sim.settle_substeps > 0:
+            self.storage.advance(sim.slots, sim.settle_substeps, self.params)
+        sim = self._finish(sim, draw)
+        self._count_begun(1, t0)
+        return sim
+
+    def begin_many(self, begins: Sequence[Begin]) -> list[Simulation]:
+        """:meth:`begin` of each ``(slot, generator, options)`` of ``begins`` (distinct slots), the
+        settling of all of them shared among the threads: the same episodes, bit for bit."""
+        t0 = time.thread_time()
+        pending = [self._prepare(*b) for b in begins]
+        for n in sorted({sim.settle_substeps for sim, _ in pending} - {0}):  # one count: the spec's
+            self._run(np.array([sim.slot for sim, _ in pending if sim.settle_substeps == n], dtype=np.int64), n, None)
+        sims = [self._finish(sim, draw) for sim, draw in pending]
+        self._count_begun(len(sims), t0)
+        return sims
+
+    def _count_begun(self, n: int, t0: float) -> None:
+        self.begun += n
+        self.begin_seconds += time.thread_time() - t0
+
+    def _prepare(self, slot: int, rng: np.random.Generator, options: dict[str, Any] | None
+                 ) -> tuple[Simulation, EpisodeDraw]:
+        """The first part of :meth:`begin`: the episode drawn and its vehicle placed in ``slot``, not
+        yet settled (its ``settle_substeps`` left to run)."""
+        draw = self.spec.draw(rng, options)
+        return self.spec.start(draw, self.storage, slot, settle=False), draw
+
+    def _finish(self, sim: Simulation, draw: EpisodeDraw) -> Simulation:
+        """The last part of :meth:`begin`, after the settling substeps: the episode's readings,
+        task state and first observation."""
+        sim.finish_reset(draw.initial_speed)
+        slot = sim.slot
         self._slope_grade[slot] = draw.slope_grade or 0.0
         self._gvw_klb[slot] = sim.vehicle_params.gross_weight_klb
         self.sims[slot] = sim
@@ -172,13 +277,14 @@ class EpisodeBatch:
         ts.static_load[slot] = ts.weight[slot] / N_WHEELS
         ts.course_end[slot] = sim.course.end
         ts.radius[slot] = vp.tire.radius
+        one = sim.slots
         if self.inflation:
             self.pressure[slot] = sim.inflation_pressure
             self._base_top_speed[slot] = self.storage.scalars[slot, SC_TOP_SPEED]
-            _inflate(np.array([slot], dtype=np.int64), np.full((1, N_AXLES), sim.inflation_pressure), 0.0,
+            _inflate(one, np.full((1, N_AXLES), sim.inflation_pressure), 0.0,
                      self.pressure, self.storage.tire_table, self.storage.scalars, self._base_top_speed,
                      self._speed_limits)
-        self._after(np.array([slot], dtype=np.int64), self.storage.count, self.params.physics_dt, self.inputs, ts,
+        self._after(one, self.storage.count, self.params.physics_dt, self.inputs, ts,
                     self.wheel_readings, self.vehicle_readings, False)
         return sim
 
@@ -189,7 +295,7 @@ class EpisodeBatch:
         Raises:
             ValueError: a wrong shape, or NaN or infinite actions.
         """
-        a = np.asarray(actions, dtype=np.float64)
+        a = action_array(actions)
         k = self.n_actions
         if a.shape != (n, k) and not (n == 1 and a.shape == (k,)):
             raise ValueError(f"actions of shape {a.shape}: expected {(n, k) if n > 1 else (k,)}")
@@ -211,17 +317,17 @@ class EpisodeBatch:
             out[:, N_WHEELS:] = targets if targets.shape[1] == N_AXLES else np.repeat(targets, N_AXLES, axis=1)
         return out
 
-    def _substeps(self, slots: IntArray) -> None:
-        """All physics substeps of one control step for ``slots`` (any thread)."""
-        self.storage.advance(slots, self.substeps, self.params)
+    def advance(self, slots: IntArray, torques: FloatArray, begins: Sequence[Begin] = ()) -> list[Simulation]:
+        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order),
+        and a new episode (:meth:`begin`) in each ``(slot, generator, options)`` of ``begins``
+        (other slots), in the same pass; returns the new episodes' simulations.
 
-    def advance(self, slots: IntArray, torques: FloatArray) -> None:
-        """One control step of the episodes in ``slots`` with ``torques`` [N m] (rows in slot order).
-
-        With :attr:`threads` > 1 and at least :data:`PARALLEL_MIN_SLOTS` slots, the
-        slots are split among that many threads, each running all the substeps of
-        its share: pymunk's C step and the compiled kernel release the GIL, and the
-        episodes never interact, so the results are those of one thread.
+        The slots' substeps are a queue of work that :attr:`threads` threads share
+        (:meth:`SimStorage.run_queue <softsoil_env.physics.backend.SimStorage.run_queue>`,
+        from :data:`PARALLEL_MIN_SLOTS` slots up), this one among them: it first begins the
+        new episodes (drawn and placed in Python, settled in compiled code, while the other
+        threads step the others), then takes from the queue what is left. pymunk's C step and the compiled kernel
+        release the GIL, and the episodes never interact, so the results are those of one thread.
         """
         s = self.storage
         slots = np.ascontiguousarray(slots, dtype=np.int64)  # as the compiled calls take them
@@ -230,16 +336,66 @@ class EpisodeBatch:
             _inflate(slots, torques[:, N_WHEELS:],
                      self.spec.inflation_rate * self.params.control_dt, self.pressure, s.tire_table, s.scalars,
                      self._base_top_speed, self._speed_limits)
-        n_threads = min(self.threads, len(slots) // (PARALLEL_MIN_SLOTS // 2))
-        if n_threads > 1:
-            if self._pool is None:
-                self._pool = ThreadPoolExecutor(max_workers=self.threads, thread_name_prefix="softsoil")
-            for f in [self._pool.submit(self._substeps, part) for part in np.array_split(slots, n_threads)]:
+        begun: list[Simulation] = []
+
+        def begin_all() -> None:  # in this thread, while the others step the slots
+            t0 = time.thread_time()
+            for b in begins:
+                sim, draw = self._prepare(*b)
+                if sim.settle_substeps > 0:
+                    s.advance(sim.slots, sim.settle_substeps, self.params)
+                begun.append(self._finish(sim, draw))
+            self._count_begun(len(begun), t0)
+
+        self._run(slots, self.substeps, begin_all if begins else None, stepped=True)
+        return begun
+
+    def _run(self, items: IntArray, n_substeps: int, during: Callable[[], None] | None,
+             stepped: bool = False) -> None:
+        """Run ``n_substeps`` substeps of each slot of ``items``, shared among up to :attr:`threads`
+        threads as a queue (this one included, thread 0: :func:`~softsoil_env.physics.backend.queue_ranges`);
+        ``during`` runs in this thread first, while the others take items (its exception, if any,
+        raised once the queue is done). With ``stepped`` (a control step) each thread then computes
+        the task of the slots it took."""
+        s = self.storage
+        n_threads = min(self.threads, len(items) // (PARALLEL_MIN_SLOTS // 2))
+        if n_threads < 2 or not s.compiled(items):  # all in this thread, in one call
+            try:
+                if during is not None:
+                    during()
+            finally:
+                if len(items):
+                    s.advance(items, n_substeps, self.params)
+                    if stepped:
+                        self._after(items, s.count, self.params.physics_dt, self.inputs, self.task,
+                                    self.wheel_readings, self.vehicle_readings, True)
+            return
+        substeps = np.full(len(items), n_substeps, dtype=np.int64)
+        if self._pool is None:
+            self._work(items[:0], substeps[:0], queue_ranges(0, 1), 0, stepped)  # compiled here, first
+            self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="softsoil")
+        ranges = queue_ranges(len(items), n_threads)
+        futures = [self._pool.submit(self._work, items, substeps, ranges, k, stepped) for k in range(1, n_threads)]
+        try:
+            if during is not None:
+                # One item first, with the GIL released: the other threads need it to start.
+                self._work(items, substeps, ranges, 0, stepped, limit=1)
+                during()
+        finally:
+            self._work(items, substeps, ranges, 0, stepped)
+            for f in futures:
                 f.result()
-        else:
-            self._substeps(slots)
-        self._after(slots, s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
-                    self.vehicle_readings, True)
+
+    def _work(self, items: IntArray, substeps: IntArray, ranges: IntArray, thread: int, stepped: bool,
+              limit: int = -1) -> None:
+        """Thread ``thread``'s share of :meth:`_run`: items taken from the queue until none is left (or
+        ``limit`` taken), then (``stepped``) the task and readings of the slots taken."""
+        s = self.storage
+        taken = np.empty(len(items), dtype=np.int64)
+        k = s.run_queue(items, substeps, ranges, thread, self.params, taken, limit)
+        if stepped and k:
+            self._after(taken[:k], s.count, self.params.physics_dt, self.inputs, self.task, self.wheel_readings,
+                        self.vehicle_readings, True)
 
     def close(self) -> None:
         """Stop the worker threads (if any)."""
@@ -310,6 +466,8 @@ class EpisodeBatch:
         (:data:`BOOL_KEYS`) 0-d ``bool`` arrays: Gymnasium's ``SyncVectorEnv`` stacks ``np.bool_``
         scalars into object arrays and TorchRL refuses Python bools, while both take 0-d arrays.
         """
+        if slot is not None and isinstance(stepped, bool):
+            return self._slot_info(stepped, slot)
         sel: Any = slice(None) if slot is None else slot
         s = self.storage
         terms = self.task.terms[sel].copy()
@@ -357,7 +515,45 @@ class EpisodeBatch:
         return info
 
 
-@nb.njit(cache=True)
+    def _slot_info(self, stepped: bool, slot: int) -> dict[str, Any]:
+        """:meth:`info` of one slot (the single env's every step), the same values with fewer
+        arrays: its scalars taken straight from the storage (a numpy scalar is a copy), its
+        arrays fresh copies, its booleans 0-d views of one fresh array."""
+        s = self.storage
+        terms = self.task.terms[slot].copy()
+        bools = np.empty(1 + len(task.FLAG_KEYS), dtype=np.bool_)
+        bools[1:] = self.task.flags[slot]
+        if not stepped:
+            terms[...] = 0.0
+            bools[1:] = False
+        state = s.state
+        info: dict[str, Any] = dict(zip(REWARD_KEYS, terms))
+        info["time_s"] = s.count[slot] * self.params.physics_dt
+        info["position_m"] = x = state[slot, FIRST_WHEEL, B_X]
+        info["speed_mps"] = state[slot, HULL, B_VX]
+        info["pitch_rad"] = state[slot, HULL, B_ANGLE]
+        info["gvw_klb"] = self._gvw_klb[slot]
+        info["terrain_id"] = self._terrain_ids(slot, x)
+        if self._tow_info:
+            info["tow_force_N"] = s.scalars[slot, SC_TOW_FORCE]
+            info["tow_work_J"] = s.scalars[slot, SC_TOW_WORK]
+        if self._slope_info:
+            info["slope_grade_rad"] = self._slope_grade[slot]
+        if self.inflation:
+            info["inflation_Pa"] = s.tire_table[slot, :, st.R_INFLATION].copy()
+        if self._layout_info:
+            info["segment_starts_m"], info["segment_terrain_ids"] = self._layout(slot)
+        info.update(zip(WHEEL_READINGS, self.wheel_readings[slot].copy()))
+        vehicle = self.vehicle_readings[slot]
+        info.update(zip(VEHICLE_READINGS, vehicle))
+        bools[0] = vehicle[VR_EXCESS] > 0.0
+        info["excess_slip"] = bools[0, ...]
+        for k, key in enumerate(task.FLAG_KEYS):
+            info[key] = bools[1 + k, ...]
+        return info
+
+
+@nb.njit(cache=True, nogil=True)
 def _after(slots: IntArray, count: IntArray, physics_dt: float, sim: task.TaskInputs, ts: task.TaskState,
            wheel_readings: FloatArray, vehicle_readings: FloatArray, stepped: bool) -> None:
     """After a reset (``stepped`` False) or a control step of ``slots``: their times, the task and the readings."""

@@ -11,7 +11,8 @@ given the same actions, including its later episodes (reset without a seed).
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -21,13 +22,67 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from ..layout import N_AXLES, N_WHEELS
 from ..params import ParameterError
 from ..physics.simulation import Simulation
 from . import task
-from .batch import EpisodeBatch
-from .spec import GeneratorSnapshot, make_spec, restore, snapshot
+from .batch import Begin, EpisodeBatch
+from .spec import (
+    RESET_OPTIONS,
+    GeneratorSnapshot,
+    make_spec,
+    portable_arguments,
+    portable_spec,
+    restore,
+    snapshot,
+)
 
 ObsArray = npt.NDArray[np.float32]
+
+
+
+def _seed_ok(seed: Any) -> bool:
+    """Whether ``seed`` is a seed Gymnasium takes: an integer >= 0 (numpy integers too; not a bool)."""
+    return bool(isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)) and seed >= 0)
+
+
+class TorqueLog:
+    """The drive torques [N m] of each sub-env's steps since its episode began (what a copy replays).
+
+    One entry per step, whatever the number of sub-envs: the step's torques (one row per
+    sub-env) and which sub-envs stepped (``None``: all); a sub-env's own list is built only
+    when asked (:meth:`episode`). Steps from before every sub-env's present episode are dropped.
+    """
+
+    def __init__(self, n: int) -> None:
+        self._steps: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_] | None]] = []
+        self._base = 0  # the step number of _steps[0]
+        self._first = np.zeros(n, dtype=np.int64)  # the step number at which each sub-env's episode began
+        self._restored: list[list[npt.NDArray[np.float64]]] = [[] for _ in range(n)]
+
+    def begin(self, i: int) -> None:
+        """Sub-env ``i`` begins an episode: none of its torques so far."""
+        self._first[i] = self._base + len(self._steps)
+        self._restored[i] = []
+
+    def append(self, torques: npt.NDArray[np.float64], stepped: npt.NDArray[np.bool_] | None) -> None:
+        """The torques of a step (rows over the sub-envs) of the sub-envs in ``stepped`` (``None``: all)."""
+        self._steps.append((torques, stepped))
+        if len(self._steps) % 64 == 0:
+            drop = int(self._first.min()) - self._base
+            if drop > 0:
+                del self._steps[:drop]
+                self._base += drop
+
+    def episode(self, i: int) -> list[npt.NDArray[np.float64]]:
+        """Sub-env ``i``'s torques since its episode began, one row (shape (1, actions)) per step."""
+        start = int(self._first[i]) - self._base
+        return [*self._restored[i], *(t[i:i + 1] for t, m in self._steps[start:] if m is None or m[i])]
+
+    def restore(self, i: int, torques: Sequence[npt.NDArray[np.float64]]) -> None:
+        """Sub-env ``i``'s episode so far holds ``torques`` (a copy's replay), its later steps after them."""
+        self.begin(i)
+        self._restored[i] = list(torques)
 
 
 class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
@@ -84,6 +139,8 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             raise ParameterError(f"threads = {threads!r}: expected None or an integer >= 1")
         #: What every sub-env's episodes are drawn from (:func:`~softsoil_env.envs.spec.make_spec`).
         self.episode_spec = make_spec(**kwargs)
+        # The arguments as a copy rebuilds the env from: what was read from files, not the files.
+        self._portable_kwargs = {**self._init_kwargs, **portable_arguments(kwargs, self.episode_spec)}
         es = self.episode_spec
         self.batch = EpisodeBatch(es, self.num_envs, threads=threads)
         #: Each sub-env's generator (seeded as a single env's by ``reset(seed=s + i)``) and seed.
@@ -115,7 +172,10 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         # began with and the drive torques [N m] of each of its steps since (see __getstate__).
         self._episode_start: list[tuple[GeneratorSnapshot, dict[str, Any] | None] | None] = \
             [None] * self.num_envs
-        self._episode_torques: list[list[npt.NDArray[np.float64]]] = [[] for _ in range(self.num_envs)]
+        self._torque_width = N_WHEELS + (N_AXLES if es.inflation_mode is not None else 0)
+        # The steps of an episode's time limit: what a sub-env's episode can hold (bounds the log).
+        self._torque_cap = math.ceil(es.time_limit / es.sim.control_dt - 1e-9)
+        self._torque_log = TorqueLog(self.num_envs)
 
     @property
     def dt(self) -> float:
@@ -139,9 +199,10 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         the needs-reset flags and whether the first reset happened. Unpickling replays
         each sub-env's episode so far in its own slot (the slots never interact).
         """
-        return {"init_kwargs": self._init_kwargs, "spec": self.spec, "started": self._started,
+        return {"init_kwargs": self._portable_kwargs, "spec": portable_spec(self.spec, self._portable_kwargs),
+                "started": self._started,
                 "steps": self._steps, "needs_reset": self._needs_reset, "episode_start": self._episode_start,
-                "episode_torques": self._episode_torques,
+                "episode_torques": [self._episode_rows(i) for i in range(self.num_envs)],
                 "np_random": list(zip(self.np_randoms, self._np_random_seeds))}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -155,12 +216,17 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 self._begin(i, None, start[1])
                 slot = self._all[i:i + 1]
                 for torques in state["episode_torques"][i]:
-                    batch.advance(slot, torques)
-                self._episode_torques[i] = list(state["episode_torques"][i])
+                    batch.advance(slot, np.asarray(torques)[None, :])
+                self._torque_log.restore(i, [np.asarray(row)[None, :] for row in state["episode_torques"][i]])
             self.np_randoms[i], self._np_random_seeds[i] = state["np_random"][i]
         self._steps[:] = state["steps"]
         self._needs_reset[:] = state["needs_reset"]
         self._started = state["started"]
+
+    def _episode_rows(self, i: int) -> npt.NDArray[np.float64]:
+        """Sub-env ``i``'s controls since its episode began, one row per step (shape (steps, actions))."""
+        rows = self._torque_log.episode(i)
+        return np.concatenate(rows) if rows else np.zeros((0, self._torque_width))
 
     # ------------------------------------------------------------------ episodes
 
@@ -172,14 +238,24 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             self.np_randoms[i] = rng
         return rng
 
-    def _begin(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+    def _new_episode(self, i: int, seed: int | None, options: dict[str, Any] | None
+                     ) -> tuple[Begin, tuple[GeneratorSnapshot, dict[str, Any] | None]]:
+        """What begins sub-env ``i``'s next episode (its slot, generator and options, for the batch)
+        and what records its start (for copies), taken before the episode draws anything."""
         rng = self._generator(i, seed)
-        start = (snapshot(rng), copy.deepcopy(options))
-        self.batch.begin(i, rng, options)
+        return (i, rng, options), (snapshot(rng), copy.deepcopy(options))
+
+    def _record(self, i: int, start: tuple[GeneratorSnapshot, dict[str, Any] | None]) -> None:
+        """Sub-env ``i`` has begun the episode that ``start`` records."""
         self._episode_start[i] = start
-        self._episode_torques[i] = []
+        self._torque_log.begin(i)
         self._steps[i] = 0
         self._needs_reset[i] = False
+
+    def _begin(self, i: int, seed: int | None, options: dict[str, Any] | None) -> None:
+        begin, start = self._new_episode(i, seed, options)
+        self.batch.begin(*begin)
+        self._record(i, start)
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None
               ) -> tuple[ObsArray, dict[str, Any]]:
@@ -191,8 +267,12 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 ``soil_scatter``) for every reset sub-env, and ``reset_mask`` (bool
                 array over the sub-envs).
         """
+        if options is not None and not isinstance(options, Mapping):
+            raise ParameterError(f"reset options = {options!r}: expected None or a mapping of any of "
+                                 f"{['reset_mask', *RESET_OPTIONS]}")
         opts = dict(options or {})
         mask = opts.pop("reset_mask", None)
+        opts = self.batch.spec.check_options(opts)
         if mask is None:
             idx = self._all
         else:
@@ -203,16 +283,19 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
             idx = np.flatnonzero(m)
         if seed is None:
             seeds: list[int | None] = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
+        elif _seed_ok(seed):
+            seeds = [int(seed) + i for i in range(self.num_envs)]  # type: ignore[arg-type]
         else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ParameterError(f"{len(seeds)} seeds: expected {self.num_envs} (one per sub-env) or one integer")
+            seeds = list(seed) if isinstance(seed, (list, tuple, np.ndarray)) else [seed]  # type: ignore[list-item]
+            if len(seeds) != self.num_envs or not all(s is None or _seed_ok(s) for s in seeds):
+                raise ParameterError(f"seed = {seed!r}: expected None, an integer >= 0 or {self.num_envs} of them "
+                                     "(one per sub-env; None for a fresh one)")
         if not self._started and len(idx) < self.num_envs:
             raise gym.error.ResetNeeded("the first reset() must reset every sub-env (no reset_mask)")
-        for i in idx:
-            self._begin(int(i), seeds[int(i)], opts or None)
+        news = [self._new_episode(int(i), seeds[int(i)], opts or None) for i in idx]
+        self.batch.begin_many([b for b, _ in news])  # the settling shared among the threads
+        for b, start in news:
+            self._record(b[0], start)
         self._started = True
         return self.batch.obs.copy(), self._infos(np.zeros(self.num_envs, dtype=np.bool_))
 
@@ -226,15 +309,24 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
         rewards = np.zeros(n)
         terminated = np.zeros(n, dtype=np.bool_)
         truncated = np.zeros(n, dtype=np.bool_)
+        stepped: npt.NDArray[np.bool_] | None = None  # None: every sub-env steps
         if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._needs_reset.any():
+            stepped = ~self._needs_reset
             resetting = np.flatnonzero(self._needs_reset)
-            active = np.flatnonzero(~self._needs_reset)
+            active = np.flatnonzero(stepped)
         else:
             active, resetting = self._all, self._all[:0]
+        ended = [int(i) for i in active if self._steps[i] >= self._torque_cap]
+        if ended:
+            raise gym.error.ResetNeeded(f"sub-envs {ended} reached their time limit ({self.time_limit:g} s): reset "
+                                        "them (options={'reset_mask': mask})")
+        news = [self._new_episode(int(i), None, None) for i in resetting]
+        if len(active) or news:  # the resets begun in the same pass as the others' step
+            batch.advance(active, torques[active], [b for b, _ in news])
+        for b, start in news:
+            self._record(b[0], start)
         if len(active):
-            batch.advance(active, torques[active])
-            for i in active:
-                self._episode_torques[i].append(torques[i:i + 1])
+            self._torque_log.append(torques, stepped)
             self._steps[active] += 1
             rewards[active] = batch.rewards(active)
             term = batch.flags[active].any(axis=1)
@@ -243,17 +335,17 @@ class SoftSoilVectorEnv(VectorEnv[ObsArray, npt.NDArray[np.float32], Any]):
                 limit |= self._steps[active] >= self.max_episode_steps
             terminated[active] = term
             truncated[active] = limit & ~term
-        for i in resetting:
-            self._begin(int(i), None, None)
         done = terminated | truncated
         final: tuple[ObsArray, dict[str, Any]] | None = None
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             final = (batch.obs.copy(), self._infos(done))
-            for i in np.flatnonzero(done):
-                self._begin(int(i), None, None)
+            news = [self._new_episode(int(i), None, None) for i in np.flatnonzero(done)]
+            batch.begin_many([b for b, _ in news])  # the settling shared among the threads
+            for b, start in news:
+                self._record(b[0], start)
         elif self.autoreset_mode == AutoresetMode.NEXT_STEP:
             self._needs_reset = done.copy()
-        infos = self._infos(~np.isin(self._all, resetting) if len(resetting) else None)
+        infos = self._infos(stepped)
         if final is not None:
             final_obs = np.full(n, None, dtype=object)
             for i in np.flatnonzero(done):

@@ -122,17 +122,26 @@ def _static_wheel_heights(sim: Simulation) -> npt.NDArray[np.float64]:
     vp = sim.vehicle_params
     loads = (np.repeat(vp.static_spring_forces(), 2) + vp.wheel_mass * G) * math.cos(sim.params.grade)
     x = sim.vehicle.state[FIRST_WHEEL:, B_X]
-    segments = np.array([sim.course.segment_at(float(x[w])) for w in range(N_WHEELS)], dtype=np.int64)
+    course = sim.course
+    cells = sim.storage.cell_segment[sim.slot]  # the course's cell_segment, written in place
+    segments = np.array([cells[course.cell_index(float(x[w]))] if len(course.segments) > 1 else 0
+                         for w in range(N_WHEELS)], dtype=np.int64)
     return _bisect_heights(loads, segments, sim.terrain_table, sim.tire_table)
 
 
 @nb.njit(cache=True)
 def _bisect_heights(loads: FloatArray, segments: npt.NDArray[np.int64], terrain_table: FloatArray,
                     tire_table: FloatArray) -> FloatArray:
-    """:func:`_bisect_height` of each wheel: its load [N] on its segment's terrain row, on its tire row."""
+    """:func:`_bisect_height` of each wheel: its load [N] on its segment's terrain row, on its tire row
+    (a wheel with the same three as the one before it, as the two of an axle, takes its height)."""
     heights = np.empty(loads.shape[0])
     for w in range(loads.shape[0]):
-        heights[w] = _bisect_height(loads[w], terrain_table[segments[w]], tire_table[w])
+        if w > 0 and loads[w] == loads[w - 1] and segments[w] == segments[w - 1] \
+                and np.all(terrain_table[segments[w]] == terrain_table[segments[w - 1]]) \
+                and np.all(tire_table[w] == tire_table[w - 1]):
+            heights[w] = heights[w - 1]
+        else:
+            heights[w] = _bisect_height(loads[w], terrain_table[segments[w]], tire_table[w])
     return heights
 
 
@@ -187,11 +196,16 @@ class Simulation:
             first of the terrains a mixed course was drawn from).
         storage, slot: Place the kernel arrays in row ``slot`` of a shared
             :class:`SimStorage` (for batches); default a storage of its own.
+        tow: The towed load on the drawbar (default none).
+        settle: Settle the vehicle here (:meth:`reset`); ``False`` places it and leaves
+            its :attr:`settle_substeps` to the caller, who runs them on the slot
+            (:meth:`SimStorage.advance <softsoil_env.physics.backend.SimStorage.advance>`, in any
+            thread) and then calls :meth:`finish_reset`: the same episode, bit for bit.
     """
 
     def __init__(self, vehicle: VehicleParams, course: Course, params: SimulationParams | None = None,
                  inflation_pressure: float | None = None, storage: SimStorage | None = None,
-                 slot: int = 0, tow: TowParams | None = None) -> None:
+                 slot: int = 0, tow: TowParams | None = None, settle: bool = True) -> None:
         self.vehicle_params = vehicle
         self.course = course
         self.params = params or SimulationParams()
@@ -218,7 +232,10 @@ class Simulation:
         self.terrain_table = storage.terrain_table[i, :n_seg]
         self.terrain_table[:] = course.terrain_table(tire.width, m, belly_width=vehicle.belly_width)
         if n_seg > 1 or not storage.uniform[i]:  # a one-segment course's row is zeros: kept from the last
-            storage.cell_segment[i] = course.cell_segment if n_seg > 1 else 0
+            if n_seg > 1:
+                course.write_cell_segments(storage.cell_segment[i])
+            else:
+                storage.cell_segment[i] = 0
             storage.uniform[i] = n_seg == 1
         self.tire_table = storage.tire_table[i]
         self.tire_table[:] = st.pack_tire(tire, p_i, m)
@@ -256,9 +273,19 @@ class Simulation:
         sc[SC_TOW_HITCH_X] = -self.tow.hitch_behind
         sc[SC_TOW_HITCH_Y] = -self.tow.hitch_below
         self.vehicle: Vehicle
-        self.reset()
+        #: Settling substeps left to run before :meth:`finish_reset` (``settle=False``).
+        self.settle_substeps = 0
+        if settle:
+            self.reset()
+        else:
+            self.settle_substeps = self.begin_reset()
 
     # ------------------------------------------------------------------ lifecycle
+
+    @property
+    def slots(self) -> npt.NDArray[np.int64]:
+        """The simulation's storage slot as a one-entry int64 array (what the storage's calls take)."""
+        return self._slots
 
     @property
     def time(self) -> float:
@@ -286,6 +313,15 @@ class Simulation:
                 (wheels free rolling).
             settle: Place the vehicle at static equilibrium and run the settling phase.
         """
+        n = self.begin_reset(settle)
+        if n > 0:
+            self.storage.advance(self._slots, n, self.params)
+        self.finish_reset(initial_speed, settle)
+
+    def begin_reset(self, settle: bool = True) -> int:
+        """The first part of :meth:`reset`, up to the settling: virgin soil, the vehicle restored
+        and (with ``settle``) placed at its static equilibrium. Returns the settling substeps to
+        run on the slot before :meth:`finish_reset` (0 without ``settle``)."""
         p = self.params
         s = self.storage
         i = self.slot
@@ -310,11 +346,16 @@ class Simulation:
         self.out[:] = 0.0
         self.extra[:] = 0.0
         self.drive_torque[:] = 0.0
+        if not settle:
+            return 0
+        self._place_on_soil()
+        return max(round(p.settle_time / p.physics_dt), 0)
+
+    def finish_reset(self, initial_speed: float = 0.0, settle: bool = True) -> None:
+        """The last part of :meth:`reset`, after the settling substeps: the settled state checked
+        (with ``settle``), the clock, the energy and the towed work zeroed, the initial speed given."""
+        self.settle_substeps = 0
         if settle:
-            self._place_on_soil()
-            n = round(p.settle_time / p.physics_dt)
-            if n > 0:
-                s.advance(self._slots, n, p)
             self._check_settled()
         self.storage.count[self.slot] = 0
         self._scalars[SC_ENERGY] = 0.0
