@@ -191,7 +191,7 @@ def test_a_tiny_policy_table(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) ->
     per-axle task (the 8-action policy's row n/a, not dropped)."""
     monkeypatch.chdir(FIXTURES)
     per_axle = ("SandSlope per axle", "SoftSoil/LAV8x8-SandSlope-v1", {"action_mode": "per_axle", "time_limit": 5.0})
-    monkeypatch.setattr(pt, "ALL_TASKS", (*pt.ALL_TASKS, per_axle))
+    monkeypatch.setitem(pt.TASK_SETS, "benchmark", ((*pt.ALL_TASKS, per_axle), 10000))
     rc = pt.main(["--episodes", "2", "--tasks", "SandSlope + inflation", "HeavyClay 16 klb 60 kPa",
                   "SandSlope per axle", "--baselines", "inflation_schedule", "slip_control", "--shipped",
                   "--policy", "ppo_dry_sand", "--out", str(tmp_path)])
@@ -347,3 +347,19 @@ def test_parallel_tasks_end_their_pool_without_terminate(monkeypatch: pytest.Mon
     assert calls == []
     one = pt.run_tasks(tasks, ["stepped"], 1, 10_000)
     assert [(r["task"], r["distance_m_mean"]) for r in rows] == [(r["task"], r["distance_m_mean"]) for r in one]
+
+
+def test_the_range_task_set_is_off_the_benchmark_and_spread_over_the_range() -> None:
+    """Tasks off the benchmark: none of its env arguments, every family, other weights and grades, each with
+    and without inflation control, on seeds neither training nor the benchmark uses."""
+    tasks, seed = pt.TASK_SETS["range"]
+    bench = {(env_id, tuple(sorted(map(str, kw.items())))) for _, env_id, kw in pt.ALL_TASKS}
+    assert all((env_id, tuple(sorted(map(str, kw.items())))) not in bench for _, env_id, kw in tasks)
+    assert {env_id for _, env_id, _ in tasks} >= {f"SoftSoil/LAV8x8-{f}v1" for f in
+                                                  ("", "Tow-", "SandSlope-", "Mixed-", "Randomised-")}
+    weights = {kw.get("gvw_klb") for _, _, kw in tasks} - {None}
+    assert min(weights) <= 20.0 and max(weights) >= 38.0
+    assert sum(bool(kw.get("inflation_control")) for _, _, kw in tasks) * 2 == len(tasks)
+    assert seed >= 70000 and seed != pt.TASK_SETS["benchmark"][1]
+    for _, env_id, kw in tasks:  # every one is an env the package accepts
+        pt.make_env(env_id, kw).close()

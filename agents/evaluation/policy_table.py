@@ -110,6 +110,34 @@ EXCLUDED = (
              "episode ends immobilised at once, for every policy"),
 )
 ALL_TASKS = TASKS + HELDOUT_TASKS
+#: Tasks off the benchmark, spread over the range the LAV envs accept (other weights, grades, soils,
+#: tow loads and hitches, hill starts, rolling starts and pressures on each task family), each also with
+#: inflation control: ``--task-set range``, run on seeds 77000.. so that neither training (below 9000)
+#: nor the benchmark (10000..) has seen them. Training draws its tasks from the same ranges, never
+#: these episodes; LETE sand and Rubicon sandy loam stay held out of training.
+RANGE_DRIVE_TASKS: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("36 klb dry sand 5 deg", "SoftSoil/LAV8x8-v1", {"terrain": "dry_sand", "gvw_klb": 36.0, "grade_deg": 5.0}),
+    ("LETE sand 10 deg", "SoftSoil/LAV8x8-v1", {"terrain": "lete_sand", "grade_deg": 10.0}),
+    ("Tow on clayey soil", "SoftSoil/LAV8x8-Tow-v1", {"terrain": "clayey_soil"}),
+    ("Tow 35 kN sandy loam 32 klb pintle", "SoftSoil/LAV8x8-Tow-v1",
+     {"terrain": "sandy_loam", "tow_force_kn": 35.0, "tow_hitch_m": (2.1, 0.3), "gvw_klb": 32.0}),
+    ("Hill start lean clay 12-14 deg 20 klb", "SoftSoil/LAV8x8-SandSlope-v1",
+     {"terrain": "lean_clay", "slope_deg": (12.0, 14.0), "gvw_klb": 20.0}),
+    ("Hill start sandy loam 4-6 deg 38 klb", "SoftSoil/LAV8x8-SandSlope-v1",
+     {"terrain": "sandy_loam", "slope_deg": (4.0, 6.0), "gvw_klb": 38.0}),
+    ("Mixed 40 klb 3 deg", "SoftSoil/LAV8x8-Mixed-v1", {"gvw_klb": 40.0, "grade_deg": 3.0}),
+    ("Randomised at 120 kPa", "SoftSoil/LAV8x8-Randomised-v1", {"inflation_kpa": 120.0}),
+    ("Rolling start 8-12 m/s dry sand 8 deg", "SoftSoil/LAV8x8-v1",
+     {"terrain": "dry_sand", "grade_deg": 8.0, "initial_speed": (8.0, 12.0)}),
+    ("Rubicon sandy loam 32 klb -4 deg", "SoftSoil/LAV8x8-v1",
+     {"terrain": "rubicon_sandy_loam", "gvw_klb": 32.0, "grade_deg": -4.0}),
+)
+RANGE_TASKS: tuple[tuple[str, str, dict[str, Any]], ...] = tuple(
+    task for label, env_id, kwargs in RANGE_DRIVE_TASKS
+    for task in ((label, env_id, kwargs), (label + " + inflation", env_id, {**kwargs, "inflation_control": True})))
+#: The task sets of ``--task-set``: (tasks, default first seed).
+TASK_SETS: dict[str, tuple[tuple[tuple[str, str, dict[str, Any]], ...], int]] = {
+    "benchmark": (TASKS + HELDOUT_TASKS, 10000), "range": (RANGE_TASKS, 77000)}
 HELDOUT = frozenset(label for label, _, _ in HELDOUT_TASKS)
 #: The shipped policies run by default (``--shipped``): the generalist, drive only and with inflation control.
 TRAINED = ("generalist", "generalist_inflation")
@@ -315,7 +343,7 @@ def normalised_score(row: Mapping[str, Any], baseline_rows: Sequence[Mapping[str
 
 
 #: The tasks with inflation control (the 8 of the benchmark's 16 whose env has ``inflation_control``).
-INFLATION_TASKS = frozenset(label for label, _, kwargs in ALL_TASKS if kwargs.get("inflation_control"))
+INFLATION_TASKS = frozenset(label for label, _, kwargs in ALL_TASKS + RANGE_TASKS if kwargs.get("inflation_control"))
 #: The groups of tasks that :func:`score_summary` aggregates over: (name, which task labels).
 SCORE_GROUPS: tuple[tuple[str, Callable[[str], bool]], ...] = (
     ("all tasks", lambda label: True),
@@ -562,11 +590,13 @@ def run(tasks: Sequence[tuple[str, str, dict[str, Any]]], baselines: Sequence[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    labels = [label for label, _, _ in ALL_TASKS]
     p = argparse.ArgumentParser(prog=command_name("evaluation.policy_table"), description=__doc__.split("\n\n")[0])
+    p.add_argument("--task-set", choices=sorted(TASK_SETS), default="benchmark",
+                   help="the benchmark's 16 tasks (default), or 20 tasks off it over the range the env accepts "
+                        "(range, seeds from 77000)")
     p.add_argument("--episodes", type=int, default=20, help="episodes per policy and task (default 20)")
-    p.add_argument("--seed", type=int, default=10000, help="episode k is seeded S + k (default 10000)")
-    p.add_argument("--tasks", nargs="+", metavar="LABEL", help=f"only these tasks (default all: {labels})")
+    p.add_argument("--seed", type=int, help="episode k is seeded S + k (default 10000; 77000 with --task-set range)")
+    p.add_argument("--tasks", nargs="+", metavar="LABEL", help="only these tasks of the set (default all)")
     p.add_argument("--baselines", nargs="*", default=list(BASELINES), metavar="NAME",
                    help=f"the classical baselines (default {list(BASELINES)}; none with an empty list)")
     p.add_argument("--shipped", nargs="*", default=list(TRAINED), metavar="NAME",
@@ -580,6 +610,9 @@ def main(argv: list[str] | None = None) -> int:
                         "task before any episode)")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")
     args = p.parse_args(argv)
+    task_set, default_seed = TASK_SETS[args.task_set]
+    labels = [label for label, _, _ in task_set]
+    args.seed = default_seed if args.seed is None else args.seed
     if args.episodes < 1:
         p.error(f"--episodes {args.episodes}: expected >= 1")
     if args.jobs < 1:
@@ -595,7 +628,7 @@ def main(argv: list[str] | None = None) -> int:
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:
         p.error(f"policy {twice[0]!r} given twice")
-    tasks = [t for t in ALL_TASKS if args.tasks is None or t[0] in args.tasks]
+    tasks = [t for t in task_set if args.tasks is None or t[0] in args.tasks]
     try:
         extra = parse_key_values(args.env_kwargs, "--env-kwargs")
     except ParameterError as err:
