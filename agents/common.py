@@ -14,7 +14,7 @@ run directories and stop signals (``KEY=VALUE`` arguments: :func:`softsoil_env.c
   anything is not written into unless the run is resumed, or, with ``--overwrite``,
   moved aside to ``DIR.old-<timestamp>`` first.
 * Trained policies by short name (:func:`policy_dir`): a path to a policy directory,
-  or the name of a shipped one (``ppo_dry_sand``, from :data:`POLICIES_DIR`).
+  or the name of a shipped one (``generalist``, from :data:`POLICIES_DIR`).
 * Stop signals (:class:`GracefulStop`): SIGINT (Ctrl-C) and SIGTERM (``timeout``,
   Slurm, Kubernetes, ``docker stop``) ask a training loop to stop and save; the exit
   code is then ``128 + signal number`` (130, 143).
@@ -151,7 +151,7 @@ def terrain_name(terrain_names: Sequence[str], info: Mapping[str, Any], who: str
 
 
 def shipped_policies() -> list[str]:
-    """The short names of the shipped trained policies (``ppo_dry_sand``, ...), sorted."""
+    """The short names of the shipped trained policies (``generalist``, ...), sorted."""
     if not POLICIES_DIR.is_dir():
         return []
     return sorted(d.name for d in POLICIES_DIR.iterdir() if (d / META_FILE).is_file())

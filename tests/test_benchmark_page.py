@@ -21,7 +21,8 @@ def test_the_generated_pages_are_up_to_date() -> None:
 def _row(task: str, policy: str, goal: float, distance: float) -> dict[str, object]:
     row: dict[str, object] = {c: 0.0 for c in pt.SUMMARY_COLUMNS}
     row.update(task=task, policy=policy, episodes=4, reached_goal_rate=goal, distance_m_mean=distance,
-               go_rate=goal, go_episodes="1010", energy_per_m_J_mean=1000.0, end_reasons="time_limit: 4", excess_slip_episodes=0)
+               go_rate=goal, go_episodes="1010", energy_per_m_J_mean=1000.0, end_reasons="time_limit: 4",
+               excess_slip_episodes=0)
     return row
 
 

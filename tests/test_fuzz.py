@@ -135,7 +135,11 @@ def test_terrain_yaml_values_load_or_are_refused_naming_file_and_key(tmp_path: P
     except ParameterError as err:
         assert key in str(err) and path.name in str(err), str(err)
         return
-    env = gym.make("SoftSoil/LAV8x8-v1", terrain=terrain, time_limit=0.3)
+    try:
+        env = gym.make("SoftSoil/LAV8x8-v1", terrain=terrain, time_limit=0.3)
+    except ParameterError as err:  # loaded, but outside the span of soils where the env's physics was shown to hold
+        assert err.field is not None and key.startswith(err.field) and "span of the shipped soils" in str(err), str(err)
+        return
     try:
         _run(env, np.ones((3, 8), np.float32), seed=3)
     except ParameterError as err:  # a soil the vehicle cannot be settled on is refused at reset

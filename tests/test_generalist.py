@@ -4,6 +4,7 @@ resolves by its directory, and a tiny training runs, stops and reproduces."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -140,6 +141,21 @@ def test_a_tiny_training_is_the_same_twice_and_loads_as_a_policy(tmp_path: Path)
         actions.append(policy.act(obs, info))
         obs, _, _, _, info = env.step(actions[-1])
     assert all(a.shape == (8,) for a in actions)
+
+
+def test_a_finished_run_resumes_to_a_larger_total_from_a_state_of_data_only(tmp_path: Path) -> None:
+    """The resume state holds tensors and plain data only (it loads with ``weights_only=True``, so a run
+    directory cannot run code); ``--resume`` with a larger total continues from the saved update."""
+    from agents.training import train_generalist as tg
+
+    settings = tg.settings_from_dict({**TINY, "total_timesteps": 160})
+    tg.train(settings, tmp_path / "r", log=open("/dev/null", "w"))
+    state = torch.load(tmp_path / "r" / tg.RESUME_FILE, map_location="cpu", weights_only=True)
+    assert state["iteration"] == 2 and state["timesteps"] == 160
+    rc = tg.main(["--resume", "--out", str(tmp_path / "r"), "--total-timesteps", "240"])
+    assert rc == 0
+    meta = json.loads((tmp_path / "r" / "meta.json").read_text())
+    assert meta["timesteps"] == 240 and meta["resumes"][0]["from_timesteps"] == 160
 
 
 def test_the_config_is_checked_by_key(tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 import yaml
 from torch import nn
 
@@ -29,6 +30,8 @@ from agents.training import train as tr
 from agents.training.train_config import algo_kwargs, config_from_dict, load_config
 
 SAND = "SoftSoil/LAV8x8-DrySand-v1"
+#: SB3 policy directories of an earlier release, kept as fixtures of the loaders (not shipped).
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "policies"
 
 
 class _Payload:
@@ -97,8 +100,13 @@ def test_every_shipped_config_loads_to_the_typed_schema() -> None:
 
     paths = [*sorted(config.preset_dir("agents").glob("*.yaml")), config.preset_dir("zoo") / "ppo.yaml"]
     assert len(paths) > 5
+    from agents.training.train_generalist import settings_from_dict
+
     for path in paths:
         data = yaml.safe_load(path.read_text())
+        if "spec" in data and "mix" in data:  # a generalist's config: its own typed schema
+            settings_from_dict(data)
+            continue
         for env_id in [k for k in data if k != "softsoil"]:
             cfg = config_from_dict(data, env_id=env_id, source=path, check_init_from=False)
             pk = algo_kwargs(cfg).get("policy_kwargs", {})
@@ -109,7 +117,7 @@ def test_every_shipped_config_loads_to_the_typed_schema() -> None:
 def _policy_copy(tmp_path: Path, name: str = "ppo_dry_sand") -> Path:
     d = tmp_path / name
     d.mkdir()
-    for f in (POLICIES_DIR / name).iterdir():
+    for f in (FIXTURES / name).iterdir():
         (d / f.name).write_bytes(f.read_bytes())
     return d
 
@@ -153,10 +161,12 @@ def test_a_model_file_with_a_payload_in_its_data_is_refused_before_it_runs(tmp_p
 def test_shipped_policies_hold_no_pickle_files_and_load_as_the_trusted_load_does() -> None:
     """The statistics are JSON (exact to the bit); the model's values are read by the allow-list
     unpickler; the actions are those of SB3's own (trusted) load, bit for bit."""
-    assert not list(POLICIES_DIR.glob("*/*.pkl"))
+    assert not list(POLICIES_DIR.glob("*/*.pkl")) and not list(FIXTURES.glob("*/*.pkl"))
+    for agent in POLICIES_DIR.glob("*/agent.pt"):  # the learned controllers: tensors and plain data
+        torch.load(agent, map_location="cpu", weights_only=True)
     env = gym.make(SAND)
     obs = np.random.default_rng(0).uniform(-1, 1, (16, *env.observation_space.shape)).astype(np.float32)
-    d = POLICIES_DIR / "ppo_dry_sand"
+    d = FIXTURES / "ppo_dry_sand"
     safe, trusted = ev.load_trained(d, env), ev.load_trained(d, env, trusted=True)
     assert np.array_equal([safe.act(o, {}) for o in obs], [trusted.act(o, {}) for o in obs])
 
@@ -168,7 +178,7 @@ def test_statistics_round_trip_through_json_bit_for_bit(tmp_path: Path) -> None:
 
     env = gym.make(SAND)
     venv = DummyVecEnv([lambda: ev.SpacesOnly(env.observation_space, env.action_space)])
-    vn = pf.read_vecnormalize(POLICIES_DIR / "ppo_dry_sand", venv)
+    vn = pf.read_vecnormalize(FIXTURES / "ppo_dry_sand", venv)
     pf.write_vecnormalize(vn, tmp_path / pf.VECNORM_JSON)
     back = pf.read_vecnormalize(tmp_path, DummyVecEnv([lambda: ev.SpacesOnly(env.observation_space,
                                                                              env.action_space)]))
@@ -233,5 +243,5 @@ def test_the_trust_step_rewrites_a_model_file_whose_values_need_more_than_data(t
         ev.load_trained(d, env)
     assert pf.main(["trust", str(d)]) == 0
     obs = env.observation_space.sample()
-    assert np.array_equal(ev.load_trained(d, env).act(obs, {}), ev.load_trained(POLICIES_DIR / "ppo_dry_sand",
+    assert np.array_equal(ev.load_trained(d, env).act(obs, {}), ev.load_trained(FIXTURES / "ppo_dry_sand",
                                                                                 env).act(obs, {}))

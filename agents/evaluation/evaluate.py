@@ -13,9 +13,9 @@ A policy is a baseline of :data:`agents.controllers.baselines.BASELINES` (``name
 ``name:key=value,...``) or a trained-model directory written by :mod:`agents.training.train`
 (``model.zip``, ``vecnormalize.json``, ``meta.json`` naming the algorithm: a run, its
 ``eval/best/``, ``pretrained/`` or a checkpoint ``checkpoints/model_<steps>_steps/``) or
-by :mod:`agents.training.ppo_cleanrl` (``agent.pt``, ``meta.json``), or a shipped policy by its short
-name (``ppo_dry_sand``, ``ppo_lean_clay``, ``ppo_mixed``, ``ppo_generalist``: ``agents/policies/``, installed with
-the package; a directory of that name in the working directory wins), run deterministically on
+by :mod:`agents.training.ppo_cleanrl` (``agent.pt``, ``meta.json``) or :mod:`agents.training.train_generalist`,
+or a shipped policy by its short name (``generalist``, ``generalist_inflation``: ``agents/policies/``, installed
+with the package; a directory of that name in the working directory wins), run deterministically on
 observations normalised with the saved statistics. The outputs are written atomically
 (:func:`agents.common.atomic_open`).
 

@@ -240,11 +240,14 @@ def _return_rms(envs: Any) -> Any:
 
 
 def _rms_state(rms: Any) -> dict[str, Any]:
-    return {"mean": np.array(rms.mean, copy=True), "var": np.array(rms.var, copy=True), "count": float(rms.count)}
+    """Running statistics as float64 tensors (exact; a resume state loads with ``weights_only=True``)."""
+    return {"mean": torch.tensor(np.asarray(rms.mean, dtype=np.float64)),
+            "var": torch.tensor(np.asarray(rms.var, dtype=np.float64)), "count": float(rms.count)}
 
 
 def _set_rms(rms: Any, st: Mapping[str, Any]) -> None:
-    rms.mean, rms.var, rms.count = np.array(st["mean"], copy=True), np.array(st["var"], copy=True), st["count"]
+    rms.mean, rms.var, rms.count = (torch.as_tensor(st["mean"], dtype=torch.float64).numpy().copy(),
+                                    torch.as_tensor(st["var"], dtype=torch.float64).numpy().copy(), float(st["count"]))
 
 
 def _env_generators(envs: Any) -> list[dict[str, Any]] | None:

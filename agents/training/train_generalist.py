@@ -267,7 +267,7 @@ class ReturnScale:
         return reward / math.sqrt(self.var + 1e-8)
 
     def state(self) -> dict[str, Any]:
-        return {"mean": self.mean, "var": self.var, "count": self.count}
+        return {"mean": float(self.mean), "var": float(self.var), "count": float(self.count)}
 
     def load(self, st: Mapping[str, Any]) -> None:
         self.mean, self.var, self.count = float(st["mean"]), float(st["var"]), float(st["count"])

@@ -193,8 +193,12 @@ def generate(srcdir: str | Path) -> None:
     out = Path(srcdir) / OUT
     ids = env_ids()
     _write(out / "envs" / "index.md", _envs_index(ids))
+    pages = {f"{page_name(env_id)}.md" for env_id in ids}
     for env_id in ids:
         _write(out / "envs" / f"{page_name(env_id)}.md", _env_page(env_id))
+    for stale in (out / "envs").glob("*.md"):  # the page of an id no longer registered
+        if stale.name != "index.md" and stale.name not in pages:
+            stale.unlink()
     _write(out / "include" / "arguments.md", _arguments())
     _write(out / "include" / "presets.md", _presets())
 

@@ -543,6 +543,9 @@ class EpisodeBatch:
             info["inflation_Pa"] = s.tire_table[slot, :, st.R_INFLATION].copy()
         if self._layout_info:
             info["segment_starts_m"], info["segment_terrain_ids"] = self._layout(slot)
+        if self.privileged is not None:
+            info[pv.INFO_KEY] = self.privileged.values(slot, s.state, s.cell_segment, s.scalars,
+                                                       s.tire_table[:, 0::2, st.R_INFLATION])
         info.update(zip(WHEEL_READINGS, self.wheel_readings[slot].copy()))
         vehicle = self.vehicle_readings[slot]
         info.update(zip(VEHICLE_READINGS, vehicle))

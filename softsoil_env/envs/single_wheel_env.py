@@ -36,7 +36,7 @@ from ..layout import (
     WS_DIR,
     WS_RADIUS,
 )
-from ..params import G, ParameterError, RewardParams, SimulationParams, check_number_or_range
+from ..params import G, ParameterError, RewardParams, check_number_or_range
 from ..physics import soil_tire as st
 from ..physics.contact import kernel_params, one_slot, out_of_bounds, wheel_soil_step
 from ..physics.terrain import Course, TrackMemory
@@ -58,6 +58,7 @@ from .spec import (
     inflation_target,
     portable_spec,
     restore,
+    simulation_params,
     snapshot,
     torque_action_map,
 )
@@ -221,8 +222,8 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         #: torque fades out over its last 5 %, as on the vehicle.
         self.top_speed = float(config.load_vehicle().top_speed)
         p_i = self.tire.inflation_for(self.terrain.name) if inflation_kpa is None else config.kpa_to_pa(inflation_kpa)
-        self.params = SimulationParams(physics_dt=n["physics_dt"], control_dt=config.hz_to_period(n["control_hz"]),
-                                       settle_time=n["settle_time"])
+        self.params = simulation_params(n["physics_dt"], n["control_hz"], n["settle_time"],
+                                        given=(control_hz, physics_dt))
         self.tire_row = st.pack_tire(self.tire, p_i, self.params.model)[None, :]
         self._p0 = p_i
         self.reward_params = RewardParams(slip_threshold=n["slip_threshold"], slip_weight=n["slip_weight"],

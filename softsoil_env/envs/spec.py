@@ -888,14 +888,28 @@ def _course_terrains(terrain: Any, mixed_terrains: Any, fixed: Any, course_lengt
 
 def _simulation(n: Mapping[str, float], control_hz: Any, physics_dt: Any, model: Any) -> SimulationParams:
     """The spec's :class:`SimulationParams` from the checked numbers ``n``."""
+    return simulation_params(n["physics_dt"], n["control_hz"], n["settle_time"], n["grade_deg"], model_params(model),
+                             given=(control_hz, physics_dt))
+
+
+def simulation_params(physics_dt: float, control_hz: float, settle_time: float, grade_deg: float = 0.0,
+                      model: ModelParams | None = None, given: tuple[Any, Any] | None = None) -> SimulationParams:
+    """:class:`SimulationParams` from an env's checked arguments (``physics_dt`` [s], ``control_hz`` [Hz],
+    ``settle_time`` [s], ``grade_deg`` [deg]); a control period that is not a whole number of physics steps
+    is refused naming ``control_hz`` and ``physics_dt`` (as ``given``, when given).
+
+    Raises:
+        ParameterError: as :class:`SimulationParams` does.
+    """
+    control_hz_given, physics_dt_given = (control_hz, physics_dt) if given is None else given
     try:
-        return SimulationParams(physics_dt=n["physics_dt"], control_dt=config.hz_to_period(n["control_hz"]),
-                                settle_time=n["settle_time"], grade=config.deg_to_rad(n["grade_deg"]),
-                                model=model_params(model))
+        return SimulationParams(physics_dt=physics_dt, control_dt=config.hz_to_period(control_hz),
+                                settle_time=settle_time, grade=config.deg_to_rad(grade_deg),
+                                model=ModelParams() if model is None else model)
     except ParameterError as err:
         if err.field == "control_dt":
-            raise ParameterError(f"control_hz = {control_hz!r} with physics_dt = {physics_dt!r} s: expected a "
-                                 f"control period of a whole number of physics steps ({err})",
+            raise ParameterError(f"control_hz = {control_hz_given!r} with physics_dt = {physics_dt_given!r} s: "
+                                 f"expected a control period of a whole number of physics steps ({err})",
                                  field="control_hz") from None
         raise
 
