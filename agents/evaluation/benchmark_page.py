@@ -75,7 +75,10 @@ def read_rows(paths: Sequence[Path]) -> list[dict[str, Any]]:
     for path in paths:
         with path.open(newline="") as fh:
             for raw in csv.DictReader(fh):
-                rows.append({k: _value(k, v) for k, v in raw.items() if v != "" and k not in ANNOTATIONS})
+                row = {k: _value(k, v) for k, v in raw.items() if v != "" and k not in ANNOTATIONS}
+                if "na" not in row:  # a number left empty (an undefined mean: no episode advanced) is NaN
+                    row.update({k: math.nan for k, v in raw.items() if v == "" and k not in (*ANNOTATIONS, *TEXTS)})
+                rows.append(row)
     return rows
 
 
@@ -142,7 +145,8 @@ def figure(rows: Sequence[Mapping[str, Any]], path: Path) -> None:
     ax.set_xticklabels([t.replace(" + inflation", "\n+ infl.") for t in tasks], rotation=60, ha="right", fontsize=7)
     ax.set_ylabel("normalised score")
     ax.set_title("Benchmark, 20 unseen seeds per task (1 = the best classical baseline there)")
-    ax.legend(fontsize=7, ncol=3)
+    ax.set_ylim(0.0, 1.3)
+    ax.legend(fontsize=7, ncol=6, loc="upper center")
     path.parent.mkdir(parents=True, exist_ok=True)
     save_figure(fig, path)
 
@@ -274,8 +278,9 @@ def headline(bench: Sequence[Mapping[str, Any]], readme: str) -> str:
              *markdown_table(["policy", "8 drive-only tasks: mean / worst", "8 inflation tasks: mean / worst"],
                              cells), "",
              "![Scores per task](docs/benchmark_scores.png)", "",
-             f"Made by `{COMMANDS[BENCHMARK_CSV[0]]}` (and the same for `generalist_inflation`); the whole",
-             "table, its definitions and the tasks off the benchmark: [benchmark](docs/benchmark.md)."]
+             "Made by `softsoil-policy-table --episodes 20 --seed 10000 --out DIR` (every baseline and both",
+             "shipped policies); the whole table, its definitions and the tasks off the benchmark:",
+             "[benchmark](docs/benchmark.md)."]
     return readme[:start] + "\n".join(block) + "\n" + readme[end:]
 
 
