@@ -226,3 +226,27 @@ def test_the_docs_table_lists_the_modules_in_this_order() -> None:
     rows = [tuple(re.findall(r"`([\w.]+)`", line.split("|")[1])) for line in section.splitlines()
             if line.startswith("| `")]
     assert tuple(rows) == ORDER
+
+
+def _compiled(node: ast.FunctionDef | ast.AsyncFunctionDef) -> bool:
+    """Whether a function is a numba kernel (``@nb.njit``, ``@njit(...)``, ``@numba.jit``)."""
+    for d in node.decorator_list:
+        f = d.func if isinstance(d, ast.Call) else d
+        if (isinstance(f, ast.Name) and f.id in ("njit", "jit")) or (isinstance(f, ast.Attribute) and
+                                                                     f.attr in ("njit", "jit")):
+            return True
+    return False
+
+
+def test_no_function_outside_the_compiled_kernels_is_longer_than_80_lines() -> None:
+    """Functions with one job: a long one is split by its phases (the compiled kernels excepted, where a
+    call costs what the loop saves)."""
+    long = []
+    for tree in (PACKAGE, AGENTS):
+        for path in sorted(tree.rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not _compiled(node):
+                    n = (node.end_lineno or node.lineno) - node.lineno + 1
+                    if n > 80:
+                        long.append(f"{path.relative_to(tree.parent)}:{node.lineno} {node.name} ({n} lines)")
+    assert not long, long

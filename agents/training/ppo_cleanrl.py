@@ -492,6 +492,42 @@ def train(args: Args, out: str | Path, log: Any = None, *, resume: bool = False,
         return _train(args, out, log, held and not resume, state, old_meta, stop, closing)
 
 
+def _load_agent(out: Path, agent: Agent, optimizer: torch.optim.Optimizer, state: Mapping[str, Any]) -> None:
+    """The saved weights and optimizer state of the run in ``out``, for ``--resume``.
+
+    Raises:
+        AgentError: they do not fit these arguments' agent.
+    """
+    try:
+        data = torch.load(out / AGENT_FILE, map_location="cpu", weights_only=True)
+        agent.load_state_dict(data["state_dict"])
+        optimizer.load_state_dict(state["optimizer"])
+    except Exception as err:
+        raise AgentError(f"--resume: cannot load {out / AGENT_FILE} into these arguments' agent "
+                         f"({type(err).__name__}: {err})") from None
+
+
+def _progress_row(it: int, steps: int, returns: Sequence[float], distances: Sequence[float], pg_loss: float,
+                  v_loss: float, clip_fracs: Sequence[float], steps_per_s: float) -> dict[str, Any]:
+    """One row of ``progress.csv``: the update, its episodes' mean return and distance [m], the losses."""
+    return {"iteration": it, "timesteps": steps, "episodes": len(returns),
+            "mean_return": float(np.mean(returns)) if returns else "",
+            "mean_distance_m": float(np.mean(distances)) if distances else "",
+            "policy_loss": pg_loss, "value_loss": v_loss,
+            "clip_fraction": float(np.mean(clip_fracs)) if clip_fracs else 0.0,
+            "steps_per_s": steps_per_s}
+
+
+def _run_meta(args: Args, snap: Mapping[str, Any], wall_s: float, steps_per_s: float, stop: GracefulStop,
+              forced: bool, resumes: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """``meta.json`` of the run: its arguments, what the last completed update reached, how it stopped."""
+    return {"algo": CLEANRL_ALGO, "args": asdict(args), "timesteps": int(snap["timesteps"]),
+            "iterations": int(snap["iteration"]), "wall_s": wall_s, "steps_per_s": steps_per_s,
+            "torch": torch.__version__, "interrupted": stop.requested or forced,
+            "stopped_by": stop.name or ("KeyboardInterrupt" if forced else None),
+            **({"resumes": resumes} if resumes else {})}
+
+
 def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | None, old_meta: dict[str, Any],
            stop: GracefulStop, closing: contextlib.ExitStack) -> dict[str, Any]:
     torch.manual_seed(args.seed)
@@ -504,13 +540,7 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
     optimizer = torch.optim.Adam(agent.parameters(), lr=args.learning_rate, eps=1e-5, fused=True)
     start_it, steps, prev_wall, rows = 1, 0, 0.0, []
     if state is not None:
-        try:
-            data = torch.load(out / AGENT_FILE, map_location="cpu", weights_only=True)
-            agent.load_state_dict(data["state_dict"])
-            optimizer.load_state_dict(state["optimizer"])
-        except Exception as err:
-            raise AgentError(f"--resume: cannot load {out / AGENT_FILE} into these arguments' agent "
-                             f"({type(err).__name__}: {err})") from None
+        _load_agent(out, agent, optimizer, state)
         start_it, steps, prev_wall = int(state["iteration"]) + 1, int(state["timesteps"]), float(state["wall_s"])
         rows = list(state["rows"])
 
@@ -555,12 +585,8 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
                 steps += args.batch_size
                 pg_loss, v_loss, clip_fracs = update(agent, optimizer, buf, next_obs, args, it, critic_thread)
                 elapsed = time.perf_counter() - t0
-                rows.append({"iteration": it, "timesteps": steps, "episodes": len(returns),
-                             "mean_return": float(np.mean(returns)) if returns else "",
-                             "mean_distance_m": float(np.mean(distances)) if distances else "",
-                             "policy_loss": pg_loss, "value_loss": v_loss,
-                             "clip_fraction": float(np.mean(clip_fracs)) if clip_fracs else 0.0,
-                             "steps_per_s": (steps - start_steps) / elapsed})
+                rows.append(_progress_row(it, steps, returns, distances, pg_loss, v_loss, clip_fracs,
+                                          (steps - start_steps) / elapsed))
                 snap.update(_snapshot(envs, agent, optimizer, it, steps, prev_wall + elapsed, rows))
                 if returns:
                     print(f"{PROG}: {steps:>9,} steps  return {rows[-1]['mean_return']:8.1f}  "
@@ -570,17 +596,12 @@ def _train(args: Args, out: Path, log: Any, move: bool, state: dict[str, Any] | 
         forced = True
     with stop.deferred():
         wall = time.perf_counter() - t0
-        interrupted = stop.requested or forced
         resumes = list(old_meta.get("resumes", []))
         if state is not None:
             resumes.append({"from_timesteps": start_steps, "from_iteration": start_it - 1,
                             "at": time.strftime("%Y-%m-%dT%H:%M:%S")})
-        meta = {"algo": CLEANRL_ALGO, "args": asdict(args), "timesteps": int(snap["timesteps"]),
-                "iterations": int(snap["iteration"]), "wall_s": prev_wall + wall,
-                "steps_per_s": (int(snap["timesteps"]) - start_steps) / wall if wall > 0 else math.nan,
-                "torch": torch.__version__, "interrupted": interrupted,
-                "stopped_by": stop.name or ("KeyboardInterrupt" if forced else None),
-                **({"resumes": resumes} if resumes else {})}
+        meta = _run_meta(args, snap, prev_wall + wall, (int(snap["timesteps"]) - start_steps) / wall if wall > 0
+                         else math.nan, stop, forced, resumes)
         _save(out, snap, args, meta, n_obs, n_act)
         closing.close()
     return meta

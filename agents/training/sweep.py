@@ -270,6 +270,47 @@ def trial_name(index: int, params: Mapping[str, Any]) -> str:
     return re.sub(r"[^A-Za-z0-9._=+-]", "-", "_".join(parts))[:100]
 
 
+def _trials(where: str, base: Mapping[str, Any], env: str, fixed: Mapping[str, Any], grid: Mapping[str, Any],
+            space: Mapping[str, Any], n_samples: int, seed: int) -> list[Trial]:
+    """Every trial of the grid times ``n_samples`` draws of the search space, each training config checked."""
+    rng = np.random.default_rng(seed)
+    trials: list[Trial] = []
+    for point in itertools.product(*grid.values()):
+        for _ in range(n_samples):
+            params = dict(zip(grid, point))
+            params.update({k: _draw(where, k, space[k], rng) for k in space})
+            train_data = copy.deepcopy(dict(base))
+            env_id = env
+            for k, v in sorted({**fixed, **params}.items(), key=lambda kv: kv[0] != "env_id"):
+                env_id = _apply(train_data, env_id, k, v, where)
+            init = (train_data.get(SOFTSOIL_KEY) or {}).get("init_from")
+            if isinstance(init, str):  # trials run in Ray workers, whose working directory is not ours
+                train_data[SOFTSOIL_KEY]["init_from"] = str(Path(init).resolve())
+            name = trial_name(len(trials), params)
+            try:
+                algo_kwargs(config_from_dict(train_data, env_id=env_id))
+            except AgentError as err:
+                raise AgentError(f"{where}: trial {name}: {err}") from None
+            trials.append(Trial(name=name, params=params, env_id=env_id, train=train_data))
+    if not trials:
+        raise AgentError(f"{where}: no trials")
+    return trials
+
+
+def _check_trial_envs(where: str, trials: Sequence[Trial]) -> None:
+    """Build each distinct env of the trials once: a bad env argument is refused before anything starts."""
+    checked: set[str] = set()
+    for t in trials:
+        kwargs = config_from_dict(t.train, env_id=t.env_id).env_kwargs
+        key = json.dumps([t.env_id, kwargs], sort_keys=True, default=str)
+        if key not in checked:
+            checked.add(key)
+            try:
+                make_env(t.env_id, kwargs).close()
+            except AgentError as err:
+                raise AgentError(f"{where}: trial {t.name}: {err}") from None
+
+
 def load_sweep(path: str | Path) -> SweepPlan:
     """Read and check a sweep YAML (see the module docstring), by path or shipped name (``configs/sweeps``).
 
@@ -330,38 +371,9 @@ def load_sweep(path: str | Path) -> SweepPlan:
     if concurrent is not None and (isinstance(concurrent, bool) or not isinstance(concurrent, int) or concurrent < 1):
         raise AgentError(f"{where}: resources.max_concurrent_trials = {concurrent!r}: expected a whole number >= 1")
 
-    rng = np.random.default_rng(seed)
     names = (*grid, *space)
-    trials: list[Trial] = []
-    for point in itertools.product(*grid.values()):
-        for _ in range(n_samples):
-            params = dict(zip(grid, point))
-            params.update({k: _draw(where, k, space[k], rng) for k in space})
-            train_data = copy.deepcopy(base)
-            env_id = env
-            for k, v in sorted({**fixed, **params}.items(), key=lambda kv: kv[0] != "env_id"):
-                env_id = _apply(train_data, env_id, k, v, where)
-            init = (train_data.get(SOFTSOIL_KEY) or {}).get("init_from")
-            if isinstance(init, str):  # trials run in Ray workers, whose working directory is not ours
-                train_data[SOFTSOIL_KEY]["init_from"] = str(Path(init).resolve())
-            name = trial_name(len(trials), params)
-            try:
-                algo_kwargs(config_from_dict(train_data, env_id=env_id))
-            except AgentError as err:
-                raise AgentError(f"{where}: trial {name}: {err}") from None
-            trials.append(Trial(name=name, params=params, env_id=env_id, train=train_data))
-    if not trials:
-        raise AgentError(f"{where}: no trials")
-    checked: set[str] = set()
-    for t in trials:  # each distinct env once: a bad env argument is refused before anything starts
-        kwargs = config_from_dict(t.train, env_id=t.env_id).env_kwargs
-        key = json.dumps([t.env_id, kwargs], sort_keys=True, default=str)
-        if key not in checked:
-            checked.add(key)
-            try:
-                make_env(t.env_id, kwargs).close()
-            except AgentError as err:
-                raise AgentError(f"{where}: trial {t.name}: {err}") from None
+    trials = _trials(where, base, env, fixed, grid, space, n_samples, seed)
+    _check_trial_envs(where, trials)
     return SweepPlan(source=p, trials=tuple(trials), cpus_per_trial=float(cpus), max_concurrent_trials=concurrent,
                      param_names=tuple(names))
 

@@ -393,102 +393,6 @@ def _tensorboard_available() -> bool:
     return importlib.util.find_spec("tensorboard") is not None
 
 
-def _callbacks() -> Any:
-    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-
-    class TqdmProgress(BaseCallback):
-        """A plain tqdm progress bar over env steps (SB3's own bar needs rich)."""
-
-        def __init__(self, total: int, initial: int = 0) -> None:
-            super().__init__()
-            self.total = total
-            self.initial = initial
-            self.bar: Any = None
-
-        def _on_training_start(self) -> None:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=self.total, initial=self.initial, desc=PROG, unit="step", file=sys.stderr,
-                            dynamic_ncols=True)
-
-        def _on_step(self) -> bool:
-            if self.bar is not None:
-                self.bar.update(self.training_env.num_envs)
-            return True
-
-        def _on_training_end(self) -> None:
-            if self.bar is not None:
-                self.bar.close()
-                self.bar = None
-
-    class SavePolicyDir(BaseCallback):
-        """Write a loadable policy directory (model, statistics, meta); called on each new best evaluation."""
-
-        def __init__(self, folder: Path, meta: dict[str, Any]) -> None:
-            super().__init__()
-            self.folder = folder
-            self.meta = meta
-
-        def _on_step(self) -> bool:
-            save_policy_dir(self.model, self.folder, {**self.meta, "timesteps": int(self.num_timesteps),
-                                                      "interrupted": False,
-                                                      "best_mean_reward": float(getattr(self.parent,
-                                                                                        "best_mean_reward", 0.0))})
-            return True
-
-    class StopOnSignal(BaseCallback):
-        """Ends ``learn`` at the step after a stop signal (:class:`agents.common.GracefulStop`); says when it starts."""
-
-        def __init__(self, stop: GracefulStop, log: Any) -> None:
-            super().__init__()
-            self.stop = stop
-            self.log = log
-
-        def _on_training_start(self) -> None:
-            print(f"{PROG}: training from step {self.model.num_timesteps} (pid {os.getpid()}; SIGINT or SIGTERM "
-                  "stops it and saves)", file=self.log, flush=True)
-
-        def _on_step(self) -> bool:
-            return not self.stop.requested
-
-    class Checkpoints(BaseCallback):
-        """Every ``every`` calls (``checkpoint_freq`` env steps over the envs), a policy directory
-        ``checkpoints/model_<steps>_steps/`` (model, statistics, meta, resume state), written whole."""
-
-        def __init__(self, folder: Path, every: int, meta: dict[str, Any], wall: Any) -> None:
-            super().__init__()
-            self.folder = folder
-            self.every = every
-            self.meta = meta
-            self.wall = wall
-
-        def _on_step(self) -> bool:
-            if self.n_calls % self.every == 0:
-                steps = int(self.num_timesteps)
-                save_checkpoint(self.model, self.folder / f"model_{steps}_steps",
-                                {**self.meta, "timesteps": steps, "interrupted": False, "checkpoint": True,
-                                 "wall_s": round(self.wall(), 2)})
-            return True
-
-    class AtomicEval(EvalCallback):
-        """SB3's EvalCallback whose ``evaluations.npz`` is written to a temporary file, then renamed."""
-
-        def __init__(self, *args: Any, **kwargs: Any) -> None:
-            super().__init__(*args, **kwargs)
-            self.final_path: str | None = None
-            if self.log_path is not None:
-                self.final_path = self.log_path + ".npz"
-                self.log_path = os.path.join(os.path.dirname(self.log_path), ".evaluations.tmp")
-
-        def _on_step(self) -> bool:
-            go = super()._on_step()
-            if self.log_path is not None and self.final_path is not None and os.path.exists(self.log_path + ".npz"):
-                os.replace(self.log_path + ".npz", self.final_path)
-            return bool(go)
-
-    return TqdmProgress, SavePolicyDir, StopOnSignal, Checkpoints, AtomicEval
-
-
 def _resume_state(model: Any) -> dict[str, Any]:
     """What a resumed run needs beyond the model file: the random generators' states and SB3's counters."""
     import random
@@ -1000,8 +904,9 @@ def _open_run_dir(run: _Run, held: bool, use_tb: bool) -> None:
 def _train_callbacks(run: _Run, stop: GracefulStop, wall: Any, progress_bar: bool, verbose: int,
                      extra_callbacks: Sequence[Any]) -> tuple[list[Any], bool]:
     """The SB3 callbacks of a run (stop, progress, checkpoints, evaluation) and whether SB3's rich bar shows."""
+    from .callbacks import AtomicEval, Checkpoints, SavePolicyDir, StopOnSignal, TqdmProgress
+
     cfg, model, out = run.cfg, run.model, run.out
-    TqdmProgress, SavePolicyDir, StopOnSignal, Checkpoints, AtomicEval = _callbacks()
     callbacks: list[Any] = [StopOnSignal(stop, run.log)]
     use_rich = progress_bar and _rich_available()
     if progress_bar and not use_rich:
@@ -1009,12 +914,13 @@ def _train_callbacks(run: _Run, stop: GracefulStop, wall: Any, progress_bar: boo
               file=run.log)
         callbacks.append(TqdmProgress(cfg.n_timesteps, model.num_timesteps))
     if cfg.checkpoint_freq > 0:
-        callbacks.append(Checkpoints(out / "checkpoints", max(cfg.checkpoint_freq // cfg.n_envs, 1), run.meta, wall))
+        callbacks.append(Checkpoints(out / "checkpoints", max(cfg.checkpoint_freq // cfg.n_envs, 1), run.meta, wall,
+                                     save_checkpoint))
     if run.eval_venv is not None:
         ev_cb = AtomicEval(run.eval_venv, n_eval_episodes=cfg.eval_episodes,
                            eval_freq=max(cfg.eval_freq // cfg.n_envs, 1), log_path=str(out / "eval"),
                            best_model_save_path=None, deterministic=True, verbose=verbose,
-                           callback_on_new_best=SavePolicyDir(out / "eval" / "best", run.meta))
+                           callback_on_new_best=SavePolicyDir(out / "eval" / "best", run.meta, save_policy_dir))
         if not run.fresh:
             _eval_history(ev_cb, out / "eval")
         callbacks.append(ev_cb)

@@ -228,42 +228,9 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
     Raises:
         AgentError: the file, the offending key and its value named.
     """
-    import gymnasium as gym
-
     where = str(source) if source is not None else "config"
-    env_ids = [k for k in data if k != SOFTSOIL_KEY]
-    for k in env_ids:
-        if not isinstance(k, str) or k not in gym.registry:
-            ours_ids = sorted(i for i in gym.registry if i.startswith("SoftSoil/"))
-            raise AgentError(f"{where}: top-level key {k!r}: neither {SOFTSOIL_KEY!r} nor a registered env id "
-                             f"(registered SoftSoil ids: {ours_ids})")
-    if env_id is None:
-        if len(env_ids) != 1:
-            raise AgentError(f"{where}: {len(env_ids)} env blocks {env_ids}: expected one, or choose with --env")
-        env_id = str(env_ids[0])
-    elif env_id not in data:
-        raise AgentError(f"--env {env_id!r}: not in {where} (env blocks: {env_ids})")
-    block = data[env_id]
-    if not isinstance(block, dict):
-        raise AgentError(f"{where}: {env_id!r}: expected a mapping of hyperparameters, got {block!r}")
-    hp = dict(block)
-    ours = data.get(SOFTSOIL_KEY)
-    if ours is None:
-        ours = {}
-    if not isinstance(ours, dict):
-        raise AgentError(f"{where}: {SOFTSOIL_KEY!r}: expected a mapping, got {ours!r}")
-    _refuse_unknown_keys(where, SOFTSOIL_KEY, ours, sorted(SOFTSOIL_DEFAULTS))
-    s = {**SOFTSOIL_DEFAULTS, **ours}
-    bad = [k for k in UNSUPPORTED_RL_ZOO_KEYS if k in hp]
-    if bad:
-        raise AgentError(f"{where}: {env_id}.{bad[0]} (value {hp[bad[0]]!r}): an rl-zoo3 key that "
-                         "agents.training.train "
-                         "does not support")
-    for k, instead in RESERVED_KEYS.items():
-        if k in hp:
-            raise AgentError(f"{where}: {env_id}.{k} (value {hp[k]!r}): set by agents.training.train "
-                             f"({instead}), not in the "
-                             "env block")
+    env_id, hp = _env_block(data, env_id, where)
+    ours, s = _softsoil_block(data, env_id, hp, where)
 
     algo = str(s["algo"]).lower()
     if not isinstance(s["algo"], str) or algo not in ALGOS:
@@ -281,14 +248,7 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
     seed_v = seed if seed is not None else _positive_int(SOFTSOIL_KEY, "seed", s["seed"], True, where)
     eval_seed = seed_v + 1000 if s["eval_seed"] is None else _positive_int(SOFTSOIL_KEY, "eval_seed", s["eval_seed"],
                                                                            True, where)
-    if "env_kwargs" in hp and "env_kwargs" in ours:
-        raise AgentError(f"{where}: env kwargs in both {env_id}.env_kwargs and {SOFTSOIL_KEY}.env_kwargs: expected "
-                         f"them in one place ({env_id}.env_kwargs, where rl-zoo3 reads them)")
-    kw_key = f"{env_id}.env_kwargs" if "env_kwargs" in hp else f"{SOFTSOIL_KEY}.env_kwargs"
-    env_kwargs = hp["env_kwargs"] if "env_kwargs" in hp else s["env_kwargs"]
-    env_kwargs = {} if env_kwargs is None else env_kwargs
-    if not isinstance(env_kwargs, dict):
-        raise AgentError(f"{where}: {kw_key} = {env_kwargs!r}: expected a mapping")
+    env_kwargs = _env_kwargs(hp, ours, s, env_id, where)
     if s["vec_env"] not in ("native", "dummy", "subproc"):
         raise AgentError(f"{where}: {SOFTSOIL_KEY}.vec_env = {s['vec_env']!r}: expected 'native', 'dummy' or "
                          "'subproc'")
@@ -313,6 +273,63 @@ def config_from_dict(data: Mapping[str, Any], env_id: str | None = None, timeste
                        residual=_residual(where, s["residual"], s["pretrain"]),
                        frame_stack=_frame_stack(where, env_id, hp.get("frame_stack"), s["pretrain"]),
                        softsoil=dict(ours))
+
+
+def _env_block(data: Mapping[str, Any], env_id: str | None, where: str) -> tuple[str, dict[str, Any]]:
+    """The env id and a copy of its block of hyperparameters (every top-level key checked)."""
+    import gymnasium as gym
+
+    env_ids = [k for k in data if k != SOFTSOIL_KEY]
+    for k in env_ids:
+        if not isinstance(k, str) or k not in gym.registry:
+            ours_ids = sorted(i for i in gym.registry if i.startswith("SoftSoil/"))
+            raise AgentError(f"{where}: top-level key {k!r}: neither {SOFTSOIL_KEY!r} nor a registered env id "
+                             f"(registered SoftSoil ids: {ours_ids})")
+    if env_id is None:
+        if len(env_ids) != 1:
+            raise AgentError(f"{where}: {len(env_ids)} env blocks {env_ids}: expected one, or choose with --env")
+        env_id = str(env_ids[0])
+    elif env_id not in data:
+        raise AgentError(f"--env {env_id!r}: not in {where} (env blocks: {env_ids})")
+    block = data[env_id]
+    if not isinstance(block, dict):
+        raise AgentError(f"{where}: {env_id!r}: expected a mapping of hyperparameters, got {block!r}")
+    hp = dict(block)
+    bad = [k for k in UNSUPPORTED_RL_ZOO_KEYS if k in hp]
+    if bad:
+        raise AgentError(f"{where}: {env_id}.{bad[0]} (value {hp[bad[0]]!r}): an rl-zoo3 key that "
+                         "agents.training.train does not support")
+    for k, instead in RESERVED_KEYS.items():
+        if k in hp:
+            raise AgentError(f"{where}: {env_id}.{k} (value {hp[k]!r}): set by agents.training.train "
+                             f"({instead}), not in the env block")
+    return env_id, hp
+
+
+def _softsoil_block(data: Mapping[str, Any], env_id: str, hp: Mapping[str, Any], where: str
+                    ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The ``softsoil`` block as given and with its defaults filled in (unknown keys refused)."""
+    ours = data.get(SOFTSOIL_KEY)
+    if ours is None:
+        ours = {}
+    if not isinstance(ours, dict):
+        raise AgentError(f"{where}: {SOFTSOIL_KEY!r}: expected a mapping, got {ours!r}")
+    _refuse_unknown_keys(where, SOFTSOIL_KEY, ours, sorted(SOFTSOIL_DEFAULTS))
+    return ours, {**SOFTSOIL_DEFAULTS, **ours}
+
+
+def _env_kwargs(hp: Mapping[str, Any], ours: Mapping[str, Any], s: Mapping[str, Any], env_id: str,
+                where: str) -> dict[str, Any]:
+    """The env's keyword arguments, from the env block (where rl-zoo3 reads them) or the ``softsoil`` block."""
+    if "env_kwargs" in hp and "env_kwargs" in ours:
+        raise AgentError(f"{where}: env kwargs in both {env_id}.env_kwargs and {SOFTSOIL_KEY}.env_kwargs: expected "
+                         f"them in one place ({env_id}.env_kwargs, where rl-zoo3 reads them)")
+    kw_key = f"{env_id}.env_kwargs" if "env_kwargs" in hp else f"{SOFTSOIL_KEY}.env_kwargs"
+    env_kwargs = hp["env_kwargs"] if "env_kwargs" in hp else s["env_kwargs"]
+    env_kwargs = {} if env_kwargs is None else env_kwargs
+    if not isinstance(env_kwargs, dict):
+        raise AgentError(f"{where}: {kw_key} = {env_kwargs!r}: expected a mapping")
+    return dict(env_kwargs)
 
 
 def _frame_stack(where: str, env_id: str, value: Any, pretrain: Any) -> int:

@@ -534,6 +534,59 @@ def train(settings: TrainSettings, out: str | Path, *, resume: bool = False, ove
         return _train(settings, out, held and not resume, state, old_meta, stop, log or sys.stderr)
 
 
+def _snapshot(net: ActorCritic, opt: torch.optim.Optimizer, scale: ReturnScale, it: int, steps: int, wall: float,
+              rows: Sequence[Mapping[str, Any]], generation: int) -> dict[str, Any]:
+    """Copies of the state after a completed update: what is saved, and what ``--resume`` continues from."""
+    return {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
+            "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": it, "steps": steps,
+            "wall": wall, "rows": list(rows), "generation": generation}
+
+
+def _rollout(net: ActorCritic, groups: Sequence[Any], col: Collector, held: npt.NDArray[np.float64],
+             clock: npt.NDArray[np.int64], scale: ReturnScale, stats: FamilyStats, num_steps: int,
+             stop: GracefulStop) -> npt.NDArray[np.int64]:
+    """``num_steps`` control steps of every group (fewer when a stop is asked for), the decisions taken every
+    ``decision_steps`` and collected in ``col``; returns each env's clock within its decision."""
+    for _ in range(num_steps):
+        if stop.requested:
+            break
+        _decide(net, groups, col, held, clock)
+        r, _, done, boot = _step_groups(net, groups, held, stats)
+        col.reward(scale(r, done))
+        for i in np.flatnonzero(done):
+            col.close(int(i), True, float(boot[i]))
+        clock = np.where(done, 0, (clock + 1) % net.spec.decision_steps)
+        for i in np.flatnonzero(~done & (clock == 0)):
+            col.close(int(i), False)
+    return clock
+
+
+def _progress_line(steps: int, row: Mapping[str, Any], losses: Mapping[str, float]) -> str:
+    """One line of progress: steps, steps/s, each family's distance and goal rate, the policy's std and KL."""
+    return (f"{PROG}: {steps:>10,} steps {row['steps_per_s']:7.0f}/s  "
+            + "  ".join(f"{f[:4]} {row[f + '_distance_m']:.0f}m/{row[f + '_goal']:.2f}"
+                        for f in FAMILIES if row[f + "_episodes"])
+            + f"  std {losses['std']:.3f} kl {losses['approx_kl']:.4f}")
+
+
+def _finish(settings: TrainSettings, out: Path, net: ActorCritic, snap: Mapping[str, Any], wall: float,
+            start_steps: int, stop: GracefulStop, forced: bool, resumes: Sequence[Mapping[str, Any]]
+            ) -> dict[str, Any]:
+    """Save the last completed update's weights, meta and resume state; returns the meta."""
+    net.load_state_dict(snap["net"])
+    meta = {"algo": GENERALIST_ALGO, "spec": settings.spec.as_dict(), "config": settings.as_dict(),
+            "timesteps": int(snap["steps"]), "iterations": int(snap["it"]), "wall_s": round(float(snap["wall"]), 1),
+            "steps_per_s": round((int(snap["steps"]) - start_steps) / wall, 1) if wall > 0 else math.nan,
+            "versions": versions(), "interrupted": bool(stop.requested or forced),
+            "stopped_by": stop.name or ("KeyboardInterrupt" if forced else None),
+            "torque_range": [0.0, 1.0], **({"resumes": resumes} if resumes else {})}
+    resume_state = {"optimizer": snap["opt"], "torch_rng": snap["torch_rng"], "return_scale": snap["scale"],
+                    "iteration": snap["it"], "timesteps": snap["steps"], "wall_s": snap["wall"],
+                    "rows": snap["rows"], "generation": snap["generation"]}
+    _save(out, net, meta, resume_state, snap["rows"])
+    return meta
+
+
 def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, Any] | None,
            old_meta: Mapping[str, Any], stop: GracefulStop, log: Any) -> dict[str, Any]:
     torch.manual_seed(settings.seed)
@@ -564,9 +617,7 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
         atomic_write_text(out / CONFIG_FILE, yaml.safe_dump(settings.as_dict(), sort_keys=False))
     S = ppo.num_steps
     t0, start_steps = time.perf_counter(), steps
-    snap: dict[str, Any] = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
-            "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": start_it - 1, "steps": steps,
-            "wall": wall0, "rows": list(rows), "generation": generation}
+    snap = _snapshot(net, opt, scale, start_it - 1, steps, wall0, rows, generation)
     print(f"{PROG}: training from step {steps} (pid {os.getpid()}; SIGINT or SIGTERM stops it and saves)", file=log,
           flush=True)
     forced = False
@@ -583,17 +634,7 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
                     clock[:] = 0
                 opt.param_groups[0]["lr"] = ppo.learning_rate * (1.0 - (it - 1.0) / settings.num_iterations)
                 stats, col = FamilyStats(), Collector(n, ppo.gamma)
-                for _ in range(S):
-                    if stop.requested:
-                        break
-                    _decide(net, groups, col, held, clock)
-                    r, _, done, boot = _step_groups(net, groups, held, stats)
-                    col.reward(scale(r, done))
-                    for i in np.flatnonzero(done):
-                        col.close(int(i), True, float(boot[i]))
-                    clock = np.where(done, 0, (clock + 1) % spec.decision_steps)
-                    for i in np.flatnonzero(~done & (clock == 0)):
-                        col.close(int(i), False)
+                clock = _rollout(net, groups, col, held, clock, scale, stats, S, stop)
                 if stop.requested:
                     break
                 steps += S * n
@@ -605,32 +646,15 @@ def _train(settings: TrainSettings, out: Path, move: bool, state: Mapping[str, A
                 rows.append({"iteration": it, "timesteps": steps, "wall_s": round(wall0 + elapsed, 1),
                              "steps_per_s": round((steps - start_steps) / elapsed, 1), "generation": generation,
                              **stats.row(), **losses})
-                snap = {"net": copy.deepcopy(net.state_dict()), "opt": copy.deepcopy(opt.state_dict()),
-                        "torch_rng": torch.get_rng_state(), "scale": scale.state(), "it": it, "steps": steps,
-                        "wall": wall0 + elapsed, "rows": list(rows), "generation": generation}
-                r_ = rows[-1]
-                print(f"{PROG}: {steps:>10,} steps {r_['steps_per_s']:7.0f}/s  "
-                      + "  ".join(f"{f[:4]} {r_[f + '_distance_m']:.0f}m/{r_[f + '_goal']:.2f}"
-                                  for f in FAMILIES if r_[f + "_episodes"])
-                      + f"  std {losses['std']:.3f} kl {losses['approx_kl']:.4f}", file=log, flush=True)
+                snap = _snapshot(net, opt, scale, it, steps, wall0 + elapsed, rows, generation)
+                print(_progress_line(steps, rows[-1], losses), file=log, flush=True)
                 if settings.checkpoint_every and it % settings.checkpoint_every == 0:
                     with stop.deferred():
                         _checkpoint(out, net, steps)
     except KeyboardInterrupt:
         forced = True
     with stop.deferred():
-        wall = time.perf_counter() - t0
-        net.load_state_dict(snap["net"])
-        meta = {"algo": GENERALIST_ALGO, "spec": spec.as_dict(), "config": settings.as_dict(),
-                "timesteps": int(snap["steps"]), "iterations": int(snap["it"]), "wall_s": round(float(snap["wall"]), 1),
-                "steps_per_s": round((int(snap["steps"]) - start_steps) / wall, 1) if wall > 0 else math.nan,
-                "versions": versions(), "interrupted": bool(stop.requested or forced),
-                "stopped_by": stop.name or ("KeyboardInterrupt" if forced else None),
-                "torque_range": [0.0, 1.0], **({"resumes": resumes} if resumes else {})}
-        resume_state = {"optimizer": snap["opt"], "torch_rng": snap["torch_rng"], "return_scale": snap["scale"],
-                        "iteration": snap["it"], "timesteps": snap["steps"], "wall_s": snap["wall"],
-                        "rows": snap["rows"], "generation": snap["generation"]}
-        _save(out, net, meta, resume_state, snap["rows"])
+        meta = _finish(settings, out, net, snap, time.perf_counter() - t0, start_steps, stop, forced, resumes)
         for g in groups:
             g.close()
     return meta

@@ -99,6 +99,16 @@ class Vehicle:
         space.damping = 1.0
         space.iterations = int(solver_iterations)
         h0 = p.tire.radius if wheel_height is None else wheel_height
+        self._build_bodies(x0, h0)
+        self._build_io(raw_in, raw_out)
+        self._bind_fast_io()
+        self.read_state()
+        self._built_state = self.state.copy()
+
+    def _build_bodies(self, x0: float, h0: float) -> None:
+        """The hull and the wheels in the space (the wheels on their grooves, at height ``h0`` [m]), and
+        each wheel's suspension row."""
+        p, space = self.params, self.space
         hull = pymunk.Body(p.hull_mass, p.hull_mass * p.pitch_radius_of_gyration**2)
         hull.position = (x0 - p.cg_station, h0 + p.cg_height)
         space.add(hull)
@@ -127,6 +137,15 @@ class Vehicle:
                 susp[S_REST] = p.spring_length + spring_force[axle] / p.suspension_stiffness
                 susp[S_K] = p.suspension_stiffness
                 susp[S_C] = p.suspension_damping
+
+    def _build_io(self, raw_in: npt.NDArray[np.float64] | None, raw_out: npt.NDArray[np.float64] | None) -> None:
+        """The batch I/O of the bodies: pymunk's record layouts, the raw buffers (``raw_in``, ``raw_out``:
+        views of a batch's storage, or new), the native body order and the state arrays.
+
+        Raises:
+            ParameterError: raw buffers of the wrong shape.
+        """
+        space, hull = self.space, self.hull
         self.bodies = [hull, *self.wheels]
         n = len(self.bodies)
         self._flags_read = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY | pb.BodyFields.ANGLE \
@@ -171,9 +190,6 @@ class Vehicle:
         self._no_forces = pb.Buffer()
         self._no_forces.set_float_buf(self._no_forces_raw)
         self._body_pointers: npt.NDArray[np.uint64] | None = None
-        self._bind_fast_io()
-        self.read_state()
-        self._built_state = self.state.copy()
 
     def _groove_geometry(self, xl: float) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
         """A wheel's groove on the hull (its two ends, hull frame [m]) and its anchor on the wheel."""
