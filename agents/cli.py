@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from softsoil_env.cli import ToolParser as BaseParser
 from softsoil_env.params import ParameterError
 
 from .common import DEFAULT_ENV_ID, AgentError, cli_error, command_name
@@ -27,9 +28,9 @@ class UsageError(AgentError):
     """An argument the parser refuses (reported as one line, exit code 2, as every bad input)."""
 
 
-class ToolParser(argparse.ArgumentParser):
-    """An argparse parser named as the user called the tool (its console script or ``python -m``),
-    whose errors raise :class:`UsageError` (one line, no usage dump) instead of exiting."""
+class ToolParser(BaseParser):
+    """:class:`softsoil_env.cli.ToolParser` named as the user called the tool (its console script or
+    ``python -m``), whose errors raise :class:`UsageError` (reported by :func:`run`) instead of exiting."""
 
     def __init__(self, tool: str, description: str, **kwargs: object) -> None:
         super().__init__(prog=command_name(tool), description=description, **kwargs)  # type: ignore[arg-type]

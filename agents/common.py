@@ -22,7 +22,6 @@ run directories and stop signals (``KEY=VALUE`` arguments: :func:`softsoil_env.c
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import json
 import math
@@ -42,6 +41,7 @@ import gymnasium as gym
 import yaml
 
 import softsoil_env  # noqa: F401  (registers the ids)
+from softsoil_env.cli import ToolParser, error_line
 from softsoil_env.config import UniqueKeyLoader
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v1"
@@ -71,7 +71,7 @@ class AgentError(ValueError):
     """Bad input to an agent tool: reported as one line on stderr, exit code 2."""
 
 
-class CliParser(argparse.ArgumentParser):
+class CliParser(ToolParser):
     """argparse whose errors raise :attr:`error_type` (one line, no usage dump) instead of exiting."""
 
     error_type: type[Exception] = AgentError
@@ -91,12 +91,8 @@ def command_name(tool: str) -> str:
     return f"python -m {package}.{tool}"
 
 
-def cli_error(prog: str, msg: str) -> int:
-    """Print ``PROG: error: MSG`` on stderr, on one line (line breaks inside ``MSG``, as in some library
-    messages, become spaces); return the bad-input exit code, 2."""
-    one_line = " ".join(part.strip() for part in str(msg).splitlines() if part.strip())
-    print(f"{prog}: error: {one_line}", file=sys.stderr)
-    return 2
+cli_error = error_line
+"""Print ``PROG: error: MSG`` on stderr on one line and return 2 (:func:`softsoil_env.cli.error_line`)."""
 
 
 def gym_make_kwargs(env_kwargs: Mapping[str, Any] | None) -> dict[str, Any]:

@@ -29,7 +29,6 @@ allowed classes); run it only on a directory whose origin you trust.
 
 from __future__ import annotations
 
-import argparse
 import base64
 import io
 import json
@@ -42,6 +41,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from softsoil_env.cli import ToolParser
 
 from .common import AgentError, atomic_write_bytes, atomic_write_json, cli_error
 
@@ -465,8 +466,8 @@ def read_vecnormalize_file(path: Path) -> Any:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m agents.policy_files trust DIR [DIR ...]``: the trust step (see the module doc)."""
-    ap = argparse.ArgumentParser(prog="python -m agents.policy_files",
-                                 description="Rewrite trusted policy directories in pickle-free files.")
+    ap = ToolParser(prog="python -m agents.policy_files",
+                    description="Rewrite trusted policy directories in pickle-free files.")
     ap.add_argument("command", choices=("trust",))
     ap.add_argument("folders", nargs="+", type=Path)
     args = ap.parse_args(argv)

@@ -10,12 +10,12 @@ returns them as dicts.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from collections.abc import Sequence
 from typing import Any
 
 from . import config
+from .cli import ToolParser
 from .params import ParameterError
 
 
@@ -59,7 +59,7 @@ def kind_listing(kind: str, names: Sequence[str] | None = None) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line: print the presets; 2 on an unknown kind or name."""
-    ap = argparse.ArgumentParser(prog="python -m softsoil_env.presets", description=__doc__.splitlines()[0])
+    ap = ToolParser(prog="python -m softsoil_env.presets", description=__doc__.splitlines()[0])
     ap.add_argument("kind", nargs="?", choices=config.PRESET_KINDS, help="one kind of preset (default: overview)")
     ap.add_argument("names", nargs="*", help="only these presets of the kind")
     ap.add_argument("--path", metavar="KIND/NAME", help="print the file of a shipped config (zoo/ppo, "

@@ -26,7 +26,7 @@ DOC = PACKAGE.parent / "docs" / "architecture.md"
 #: The package's modules in the order data flows through them (a module imports only modules in
 #: rows above its own; modules sharing a row may not import each other).
 ORDER: tuple[tuple[str, ...], ...] = (
-    ("layout",), ("params",), ("config",), ("presets",),
+    ("cli",), ("layout",), ("params",), ("config",), ("presets",),
     ("physics.soil_tire",), ("physics.terrain",), ("physics.contact",), ("physics.backend",),
     ("physics.vehicle",), ("physics.simulation",),
     ("envs.task",), ("envs.privileged",), ("envs.spec",), ("envs.batch",), ("envs.rendering",),

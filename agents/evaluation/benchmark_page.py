@@ -11,7 +11,6 @@ same seeds) are read as one table: their rows are annotated again (ranks, scores
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -19,6 +18,8 @@ import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from softsoil_env.cli import ToolParser
 
 from ..common import atomic_open, command_name, policy_dir
 from ..reports import markdown_table
@@ -300,7 +301,7 @@ def outputs() -> dict[Path, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog=command_name("evaluation.benchmark_page"), description=__doc__.split("\n\n")[0])
+    p = ToolParser(prog=command_name("evaluation.benchmark_page"), description=__doc__.split("\n\n")[0])
     p.add_argument("--check", action="store_true", help="write nothing; exit 1 if a generated page differs")
     args = p.parse_args(argv)
     files = outputs()

@@ -14,7 +14,6 @@ config reproduces it (docs/benchmark.md).
 
 from __future__ import annotations
 
-import argparse
 import io
 import sys
 import zipfile
@@ -26,6 +25,7 @@ import numpy as np
 
 from agents.common import MODEL_FILE, AgentError, has_statistics
 from agents.policy_files import read_statistics
+from softsoil_env.cli import ToolParser
 
 
 def model_dir(path: str | Path) -> Path:
@@ -83,7 +83,7 @@ def differences(a: str | Path, b: str | Path) -> list[str]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="compare_runs", description=__doc__.splitlines()[0])
+    parser = ToolParser(prog="compare_runs", description=__doc__.splitlines()[0])
     parser.add_argument("a", help="trained-model or run directory")
     parser.add_argument("b", help="trained-model or run directory")
     args = parser.parse_args(argv)

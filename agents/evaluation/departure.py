@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import argparse
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -12,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from softsoil_env import config
+from softsoil_env.cli import ToolParser
 from softsoil_env.params import ParameterError
 
 from ..common import DEFAULT_ENV_ID, AgentError, cli_error, make_env
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m agents.controllers.residual POLICY --env ID``: how far a residual policy departs from its
     baseline, per episode (printed; nothing written). Exit code 0, 2 on bad input."""
 
-    p = argparse.ArgumentParser(prog=f"python -m agents.evaluation.{PROG}", description=main.__doc__)
+    p = ToolParser(prog=f"python -m agents.evaluation.{PROG}", description=main.__doc__)
     p.add_argument("policy", help="a shipped residual policy's name or a trained residual policy's directory")
     p.add_argument("--env", default=DEFAULT_ENV_ID, metavar="ID", help=f"env id (default {DEFAULT_ENV_ID})")
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",

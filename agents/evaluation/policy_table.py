@@ -43,7 +43,6 @@ task's env is built with them before any episode, and the table's printed comman
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import multiprocessing
@@ -59,6 +58,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
+from softsoil_env.cli import ToolParser
 from softsoil_env.config import parse_key_values
 from softsoil_env.envs.task import INFLATION_OBSERVATION, vehicle_layout
 from softsoil_env.layout import N_AXLES
@@ -590,7 +590,7 @@ def run(tasks: Sequence[tuple[str, str, dict[str, Any]]], baselines: Sequence[st
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog=command_name("evaluation.policy_table"), description=__doc__.split("\n\n")[0])
+    p = ToolParser(prog=command_name("evaluation.policy_table"), description=__doc__.split("\n\n")[0])
     p.add_argument("--task-set", choices=sorted(TASK_SETS), default="benchmark",
                    help="the benchmark's 16 tasks (default), or 20 tasks off it over the range the env accepts "
                         "(range, seeds from 77000)")

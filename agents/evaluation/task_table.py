@@ -18,12 +18,13 @@ says it was interrupted) and exits with 128 + the signal's number.
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from softsoil_env.cli import ToolParser
 
 from ..common import (
     AgentError,
@@ -182,7 +183,7 @@ def run_and_write(prog: str, out: Path, stem: str, columns: Sequence[str],
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog=command_name("evaluation.task_table"), description=__doc__.split("\n\n")[0])
+    p = ToolParser(prog=command_name("evaluation.task_table"), description=__doc__.split("\n\n")[0])
     p.add_argument("--episodes", type=int, default=20, help="episodes per baseline and task (default 20)")
     p.add_argument("--seed", type=int, default=10000, help="episode k is seeded S + k (default 10000)")
     p.add_argument("--out", type=Path, required=True, help="output folder (created)")

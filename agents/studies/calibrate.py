@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
+from softsoil_env.cli import ToolParser
 from softsoil_env.params import ModelParams, ParameterError
 
 from ..common import atomic_dir, atomic_write_json, atomic_write_text, cli_error, command_name
@@ -305,9 +306,9 @@ def write_fit(f: Fit, model: ModelParams, out: Path) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=command_name(TOOL),
-                                description="Fit chosen constants of a soil to measured single-wheel points "
-                                            "(scipy least squares).")
+    p = ToolParser(prog=command_name(TOOL),
+                   description="Fit chosen constants of a soil to measured single-wheel points "
+                               "(scipy least squares).")
     p.add_argument("data", help="a shipped data set's name or a .yaml path (agents.studies.measurements)")
     p.add_argument("--fit", nargs="+", required=True, metavar="KEY", help="terrain preset keys to fit")
     p.add_argument("--start", action="append", default=[], metavar="KEY=VALUE",

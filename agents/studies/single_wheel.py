@@ -61,6 +61,7 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
+from softsoil_env.cli import ToolParser
 from softsoil_env.envs.single_wheel_env import LOAD_KN_RANGE, LOAD_NOTE
 from softsoil_env.envs.spec import INFLATION_KPA_RANGE
 from softsoil_env.params import ModelParams, ParameterError, TerrainParams, TireParams, check_number, replace_checked
@@ -570,11 +571,11 @@ def _sized_tire(tire: TireParams, radius: float | None, width: float | None, rig
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ToolParser(
         prog=command_name("studies.single_wheel"),
         description="Single-wheel test rig: steady-state drawbar pull, torque, tractive efficiency, sinkage and "
-                    f"tire deflection against slip ({SLIP_MIN:g} to {SLIP_MAX:g}) under a fixed vertical load, "
-                    "and a spin-in-place test.")
+       f"tire deflection against slip ({SLIP_MIN:g} to {SLIP_MAX:g}) under a fixed vertical load, "
+       "and a spin-in-place test.")
     p.add_argument("--terrain", required=True,
                    help=f"terrain preset ({', '.join(config.list_presets('terrains'))}), a terrain .yaml path, "
                         "or 'all' for every shipped preset (into OUT/<terrain>/)")

@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
+from softsoil_env.cli import ToolParser
 from softsoil_env.params import ModelParams, ParameterError, TireParams
 from softsoil_env.physics import soil_tire
 
@@ -424,9 +425,9 @@ def write_docs(results: Mapping[str, Mapping[str, Sequence[Comparison]]], varian
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=command_name(TOOL),
-                                description="The model against measured single-wheel data: overlays, residuals, "
-                                            "the validation page.")
+    p = ToolParser(prog=command_name(TOOL),
+                   description="The model against measured single-wheel data: overlays, residuals, "
+                               "the validation page.")
     p.add_argument("data", nargs="+",
                    help=f"data sets: shipped names ({', '.join(list_measurements())}), .yaml paths, or 'all'")
     p.add_argument("--out", type=Path, default=None, help="output folder (replaced when complete)")

@@ -28,6 +28,7 @@ import argparse
 from dataclasses import dataclass, replace
 
 from .. import config
+from ..cli import ToolParser
 from ..params import SimulationParams
 from ..physics.terrain import Course
 from .profiles import ConstantTorque, paper_profile
@@ -90,7 +91,8 @@ def relative_error(value: float, ref: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = ToolParser(prog="python -m softsoil_env.studies.accuracy", description=__doc__,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--terrain", nargs="+", default=["dry_sand", "lean_clay", DIG_IN],
                     help=f"terrains of the stepped-torque run, and '{DIG_IN}' (default: dry_sand lean_clay {DIG_IN})")
     ap.add_argument("--dt-ms", nargs="+", type=float, default=[10.0, 5.0, 2.5], help="physics steps under test [ms]")

@@ -45,6 +45,7 @@ import numpy as np
 
 import softsoil_env  # noqa: F401  (registers the ids)
 from softsoil_env import ENV_IDS, config
+from softsoil_env.cli import ToolParser
 from softsoil_env.envs.batch import EpisodeBatch
 from softsoil_env.envs.env import SoftSoilEnv
 from softsoil_env.envs.spec import MAX_TIME_LIMIT, make_spec
@@ -293,7 +294,8 @@ def _print_train(env_id: str, env_kwargs: dict[str, Any], args: argparse.Namespa
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = ToolParser(prog="python -m softsoil_env.studies.benchmark", description=__doc__,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seconds", type=float, default=10.0, help="wall time per measurement [s]")
     ap.add_argument("--env", nargs="+", default=["SoftSoil/LAV8x8-v1"],
                     help="env id(s); several ids are measured in the same run, beside the same peer "

@@ -20,6 +20,8 @@ import numpy as np
 from softsoil_env import ENV_IDS, SINGLE_WHEEL_ID
 from softsoil_env.physics.backend import kernels_cache_path, kernels_cached
 
+from ..cli import ToolParser
+
 #: Sub-envs of the batched env run here: enough for its threaded path (``batch.PARALLEL_MIN_SLOTS``).
 BATCH = 8
 
@@ -44,7 +46,8 @@ def precompile(steps: int = 3) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = ToolParser(prog="python -m softsoil_env.studies.precompile", description=__doc__,
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=3, choices=range(1, 101), metavar="N",
                     help="steps of each env (1..100, default 3)")
     args = ap.parse_args(argv)

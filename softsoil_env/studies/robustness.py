@@ -61,6 +61,8 @@ from softsoil_env.layout import B_OMEGA, B_VX, B_VY, B_X, B_Y
 from softsoil_env.params import ParameterError
 from softsoil_env.physics.contact import MAX_BODY_SPEED
 
+from ..cli import ToolParser
+
 #: Speed bound [m/s] of any body: the runtime guard's (the LAV's road top speed is 27.8 m/s).
 MAX_SPEED = MAX_BODY_SPEED
 #: The acceleration [m/s^2] a body may have between its speeds at a step's two ends, for the jump check:
@@ -463,8 +465,8 @@ class _FirstStop:
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = ToolParser(prog="python -m softsoil_env.studies.robustness", description=(__doc__ or "").split("\n\n")[0],
+                    formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--steps", type=int, default=5_000_000, help="env steps in all (all sub-envs counted), "
                     "shared equally among the cases; at most 1e9")
     ap.add_argument("--num-envs", type=int, default=16, help="sub-envs per case (1..256)")
