@@ -27,21 +27,22 @@ import json
 import math
 import os
 import shutil
-import signal
 import sys
 import tempfile
-import threading
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from types import FrameType
 from typing import IO, Any, NoReturn, Protocol
 
 import gymnasium as gym
 import yaml
 
 import softsoil_env  # noqa: F401  (registers the ids)
+from softsoil_env.cli import STOP_SIGNALS as STOP_SIGNALS
+from softsoil_env.cli import GracefulStop as GracefulStop
+from softsoil_env.cli import StopRequested as StopRequested
 from softsoil_env.cli import ToolParser, error_line
+from softsoil_env.cli import stop_exit_code as stop_exit_code
 from softsoil_env.config import UniqueKeyLoader
 
 DEFAULT_ENV_ID = "SoftSoil/LAV8x8-DrySand-v1"
@@ -343,20 +344,6 @@ def move_aside(out: Path) -> Path:
 
 # --------------------------------------------------------------------------- stop signals
 
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-class StopRequested(KeyboardInterrupt):
-    """Raised by :class:`GracefulStop` where a stop signal cannot wait for the next poll."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-def stop_exit_code(signum: int | None) -> int:
-    """The exit code after a stop by ``signum``: ``128 + signum`` (SIGINT 130, SIGTERM 143); 130 for ``None``."""
-    return 128 + int(signum if signum is not None else signal.SIGINT)
 
 
 class StopFlag(Protocol):
@@ -366,70 +353,6 @@ class StopFlag(Protocol):
     def requested(self) -> bool:
         """Whether the loop should stop."""
         ...
-
-
-class GracefulStop:
-    """SIGINT and SIGTERM as a request to stop and save, while the ``with`` block runs.
-
-    Outside :meth:`polled` and :meth:`deferred` blocks a signal raises
-    :class:`StopRequested` (a ``KeyboardInterrupt``) at once, as Ctrl-C normally does.
-    Inside :meth:`polled` the first signal only sets :attr:`signum`, for the training
-    loop to see at its next step (so that it stops between two steps, not inside
-    one); a second one raises. Inside :meth:`deferred` (saving) signals are only
-    recorded. The previous handlers come back at the end. Outside the main thread
-    (where Python cannot install handlers) it does nothing.
-    """
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        """The first stop signal received (``None``: none)."""
-        self._mode = "raise"
-        self._previous: dict[int, Any] = {}
-
-    def __enter__(self) -> GracefulStop:
-        if threading.current_thread() is threading.main_thread():
-            for s in STOP_SIGNALS:
-                self._previous[s] = signal.signal(s, self._handle)
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
-        self._previous.clear()
-
-    @property
-    def requested(self) -> bool:
-        """Whether a stop signal came."""
-        return self.signum is not None
-
-    @property
-    def name(self) -> str | None:
-        """The signal's name (``SIGTERM``), or ``None``."""
-        return None if self.signum is None else signal.Signals(self.signum).name
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        first = self.signum is None
-        if first:
-            self.signum = signum
-        if self._mode == "deferred" or (self._mode == "polled" and first):
-            return
-        raise StopRequested(signum)
-
-    @contextlib.contextmanager
-    def _in(self, mode: str) -> Iterator[None]:
-        before, self._mode = self._mode, mode
-        try:
-            yield
-        finally:
-            self._mode = before
-
-    def polled(self) -> contextlib.AbstractContextManager[None]:
-        """A block whose loop checks :attr:`requested` at each step: the first signal does not raise."""
-        return self._in("polled")
-
-    def deferred(self) -> contextlib.AbstractContextManager[None]:
-        """A block that must not be cut short (saving): signals are recorded, nothing raised."""
-        return self._in("deferred")
 
 
 def unwritable_folder(out: Path) -> str | None:

@@ -92,7 +92,6 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -101,6 +100,7 @@ from ..common import (
     META_FILE,
     AgentError,
     CliParser,
+    GracefulStop,
     StopRequested,
     atomic_write_bytes,
     atomic_write_json,
@@ -619,47 +619,40 @@ def init_ray(num_cpus: int | None = None, address: str | None = None, temp_dir: 
         raise AgentError(f"cannot start {where} ({type(err).__name__}: {err})") from None
 
 
-class _StopToTune:
+class _StopToTune(GracefulStop):
     """SIGINT and SIGTERM while the sweep in ``sweep_dir`` runs: the first recorded and passed to the trials
     (:data:`STOP_FILE`: they save and end; Tune's own SIGINT handler is switched off), a second one raises."""
 
     def __init__(self, sweep_dir: Path) -> None:
-        self.signum: int | None = None
+        super().__init__(on_first=self._tell_trials, polled=True)
         self.sweep_dir = sweep_dir
-        self._previous: dict[int, Any] = {}
+        self._env: str | None = None
 
     def __enter__(self) -> _StopToTune:
         self._env = os.environ.get("TUNE_DISABLE_SIGINT_HANDLER")
-        if threading.current_thread() is not threading.main_thread():
-            return self  # Python installs signal handlers only in the main thread; Tune then does its own
-        os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"
-        for s in (signal.SIGINT, signal.SIGTERM):
-            self._previous[s] = signal.signal(s, self._handle)
+        if threading.current_thread() is threading.main_thread():  # else Python installs no handler: Tune's own
+            os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"
+        super().__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
+        super().__exit__(*exc)
         if self._env is None:
             os.environ.pop("TUNE_DISABLE_SIGINT_HANDLER", None)
         else:
             os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = self._env
 
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is None:
-            self.signum = signum
-            name = signal.Signals(signum).name
-            try:
-                atomic_write_text(self.sweep_dir / STOP_FILE, name + "\n")
-            except OSError as err:  # cannot tell the trials: stop at once, as a second signal does
-                print(f"{PROG}: {name}: cannot write {self.sweep_dir / STOP_FILE} ({err}): stopping at once",
-                      file=sys.stderr, flush=True)
-                raise StopRequested(signum) from None
-            print(f"{PROG}: {name}: ending the sweep: each running trial saves at its next step (within "
-                  f"{STOP_POLL_S:g} s), the others are left for the next run; a second signal stops at once",
+    def _tell_trials(self, signum: int) -> None:
+        name = signal.Signals(signum).name
+        try:
+            atomic_write_text(self.sweep_dir / STOP_FILE, name + "\n")
+        except OSError as err:  # cannot tell the trials: stop at once, as a second signal does
+            print(f"{PROG}: {name}: cannot write {self.sweep_dir / STOP_FILE} ({err}): stopping at once",
                   file=sys.stderr, flush=True)
-            return
-        raise StopRequested(signum)
+            raise StopRequested(signum) from None
+        print(f"{PROG}: {name}: ending the sweep: each running trial saves at its next step (within "
+              f"{STOP_POLL_S:g} s), the others are left for the next run; a second signal stops at once",
+              file=sys.stderr, flush=True)
 
     def clear(self) -> None:
         """Remove :data:`STOP_FILE` (a previous run's, or this one's at its end)."""

@@ -47,7 +47,6 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from types import FrameType
 from typing import Any
 
 import gymnasium as gym
@@ -61,7 +60,7 @@ from softsoil_env.layout import B_OMEGA, B_VX, B_VY, B_X, B_Y
 from softsoil_env.params import ParameterError
 from softsoil_env.physics.contact import MAX_BODY_SPEED
 
-from ..cli import ToolParser
+from ..cli import GracefulStop, ToolParser
 
 #: Speed bound [m/s] of any body: the runtime guard's (the LAV's road top speed is 27.8 m/s).
 MAX_SPEED = MAX_BODY_SPEED
@@ -444,26 +443,6 @@ def _drop(runner: _Runner | None) -> None:
         runner.close()
 
 
-class _FirstStop:
-    """A first SIGINT or SIGTERM ends the run at the next step; a second stops at once."""
-
-    def __init__(self) -> None:
-        self.signum: int | None = None
-
-    def __enter__(self) -> _FirstStop:
-        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for s, h in self._old.items():
-            signal.signal(s, h)
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        if self.signum is not None:
-            raise KeyboardInterrupt
-        self.signum = signum
-
-
 def _parser() -> argparse.ArgumentParser:
     ap = ToolParser(prog="python -m softsoil_env.studies.robustness", description=(__doc__ or "").split("\n\n")[0],
                     formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -495,7 +474,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     share = args.steps / sum(c.weight for c in todo)
     total = dict.fromkeys(COUNTS, 0)
     t0 = time.perf_counter()
-    with _FirstStop() as stop:  # the header says the stop signals are taken
+    with GracefulStop() as stop, stop.polled():  # a first signal ends the run at the next step; a second at once
         print(f"{len(todo)} cases, up to {math.ceil(share)} env steps each (fewer for the single wheel and for "
               f"control steps of more than 10 substeps), {args.num_envs} sub-envs each, mixed action kinds "
               f"({', '.join(args.kinds)}) in segments of 5-100 steps")
