@@ -302,13 +302,13 @@ class EpisodeBatch:
         a = a.reshape(n, k)
         if not self.inflation:
             out = np.empty((n, N_WHEELS))
-            if not _scale_actions(a, self._action_of_wheel, self.max_torque, self._torque_centre, self._torque_half,
+            if not scale_actions(a, self._action_of_wheel, self.max_torque, self._torque_centre, self._torque_half,
                                   out):
                 raise ValueError(f"actions = {a!r}: expected finite values in [-1, 1]")
             return out
         kt = self.spec.n_torque_actions
         out = np.empty((n, N_WHEELS + N_AXLES))
-        if not _scale_actions(a[:, :kt], self._action_of_wheel, self.max_torque, self._torque_centre,
+        if not scale_actions(a[:, :kt], self._action_of_wheel, self.max_torque, self._torque_centre,
                               self._torque_half, out[:, :N_WHEELS]) \
                 or not np.all(np.isfinite(a[:, kt:])):
             raise ValueError(f"actions = {a!r}: expected finite values in [-1, 1]")
@@ -571,6 +571,15 @@ def _after(slots: IntArray, count: IntArray, physics_dt: float, sim: task.TaskIn
 
 
 @nb.njit(cache=True)
+def pressure_step(p: float, target: float, max_step: float) -> float:
+    """A tire pressure [Pa] moved toward ``target`` [Pa] by at most ``max_step`` [Pa] (the CTIS's rate over a
+    control step; 0 keeps it): the one pressure step of both envs."""
+    if max_step > 0.0:
+        p += min(max(target - p, -max_step), max_step)
+    return p
+
+
+@nb.njit(cache=True)
 def _inflate(slots: IntArray, targets: FloatArray, max_step: float, pressure: FloatArray, tire: FloatArray,
              scalars: FloatArray, base_top_speed: FloatArray, speed_limits: FloatArray) -> None:
     """Move each axle's pressure [Pa] toward its target by at most ``max_step`` [Pa] (the CTIS's rate
@@ -581,9 +590,7 @@ def _inflate(slots: IntArray, targets: FloatArray, max_step: float, pressure: Fl
         e = slots[j]
         lowest = np.inf
         for a in range(pressure.shape[1]):
-            p = pressure[e, a]
-            if max_step > 0.0:
-                p += min(max(targets[j, a] - p, -max_step), max_step)
+            p = pressure_step(pressure[e, a], targets[j, a], max_step)
             pressure[e, a] = p
             tire[e, 2 * a, st.R_INFLATION] = p
             tire[e, 2 * a + 1, st.R_INFLATION] = p
@@ -594,9 +601,10 @@ def _inflate(slots: IntArray, targets: FloatArray, max_step: float, pressure: Fl
 
 
 @nb.njit(cache=True)
-def _scale_actions(a: FloatArray, action_of_wheel: IntArray, max_torque: float, centre: float, half: float,
-                   out: FloatArray) -> bool:
-    """Clip actions to [-1, 1] and map them to per-wheel torques ``(centre + half * a) * max_torque``
+def scale_actions(a: FloatArray, action_of_wheel: IntArray, max_torque: float, centre: float, half: float,
+                  out: FloatArray) -> bool:
+    """Clip actions to [-1, 1] and map them to per-wheel torques ``(centre + half * a) * max_torque`` (the one
+    torque scaling of both envs)
     (:func:`~softsoil_env.envs.spec.torque_action_map`); False on NaN/inf.
 
     Wheel ``w`` takes action ``action_of_wheel[w]`` (:data:`~softsoil_env.envs.spec.ACTION_GROUPS`). The

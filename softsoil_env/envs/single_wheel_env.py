@@ -41,7 +41,7 @@ from ..physics import soil_tire as st
 from ..physics.contact import kernel_params, one_slot, out_of_bounds, wheel_soil_step
 from ..physics.terrain import Course, TrackMemory
 from . import task
-from .batch import StepRecord, action_array
+from .batch import StepRecord, action_array, pressure_step, scale_actions
 from .spec import (
     CTIS_RANGE_KPA,
     CTIS_RATE_KPA_S,
@@ -106,6 +106,7 @@ NUMBER_NOTES = {**VEHICLE_NUMBER_NOTES, "track_length": f"its soil memory is kep
 _BODY = ("carriage_speed",)
 _LAYOUT = task.observation_layout(1, _BODY)
 _SLOT = np.zeros(1, dtype=np.int64)
+_ONE_WHEEL = np.zeros(1, dtype=np.int64)  # the rig's one wheel takes action 0 (batch.scale_actions)
 
 
 class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
@@ -205,6 +206,7 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
         #: The torques [fraction of max_torque] that the torque action -1 and 1 ask for.
         self.torque_range = check_torque_range(torque_range)
         self._torque_centre, self._torque_half = torque_action_map(self.torque_range)
+        self._torque_out = np.zeros((1, 1))  # the drive torque [N m] of a step
         infl = inflation_settings(inflation_control, "vehicle", inflation_range_kpa, inflation_rate_kpa_s,
                                   inflation_kpa)
         self.terrain = config.terrain_params(terrain)
@@ -432,14 +434,13 @@ class SingleWheelEnv(gym.Env[npt.NDArray[np.float32], npt.NDArray[np.float32]]):
     def _advance(self, a: npt.NDArray[np.float64]) -> None:
         """One control step with the checked action ``a`` (recorded, for copies)."""
         self._actions.append(a)
-        x = float(np.clip(a[0], -1.0, 1.0))
-        torque = (x if self._torque_half == 1.0 and self._torque_centre == 0.0
-                  else self._torque_centre + self._torque_half * x) * self.max_torque
+        scale_actions(a[None, :1], _ONE_WHEEL, self.max_torque, self._torque_centre, self._torque_half,
+                      self._torque_out)
+        torque = float(self._torque_out[0, 0])
         if self.inflation_control:  # toward the target pressure at the CTIS rate; the speed cap follows
             target = float(inflation_target(a[1], self.inflation_range))
-            p = float(self.tire_row[0, st.R_INFLATION])
-            step = self.inflation_rate * self.params.control_dt
-            p += min(max(target - p, -step), step)
+            p = pressure_step(float(self.tire_row[0, st.R_INFLATION]), target,
+                              self.inflation_rate * self.params.control_dt)
             self.tire_row[0, st.R_INFLATION] = p
             self._scalars[SC_TOP_SPEED] = min(allowed_speed(p), self.top_speed)
         for _ in range(self.params.substeps):
