@@ -9,7 +9,7 @@
 #   python -m agents.training.train_generalist --config configs/agents/generalist_inflation.yaml --out runs/generalist_inflation
 # docs/experiments.md ("A generalist over the whole range") has what was tried and the numbers.
 # Plain data only (lists of numbers, names).
-seed: 22
+seed: 23
 total_timesteps: 4000000
 checkpoint_every: 25
 spec:
