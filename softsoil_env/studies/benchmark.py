@@ -189,7 +189,7 @@ def step_cost_us(course_length: float, first: int, count: int, seed: int = 0,
     late steps run faster, which, if anything, costs more cell writes per substep).
     """
     env = SoftSoilEnv(course_length=course_length, time_limit=MAX_TIME_LIMIT, stuck_min_time=1e3,
-                      initial_speed=initial_speed)
+                      initial_speed=initial_speed, torque_range=(-1.0, 1.0))  # the action is the torque fraction
     env.reset(seed=seed)
     a = np.full(env.action_space.shape or (1,), SCALING_TORQUE, dtype=np.float32)
     for _ in range(first):
@@ -222,7 +222,7 @@ def _worker(spec: dict[str, Any]) -> dict[str, Any]:
     elif kind == "scaling":
         return {"start_speed": SCALING_START_SPEED,
                 "cost": {f"{L:g}:{s}": step_cost_us(L, s, spec["count"], initial_speed=SCALING_START_SPEED)
-                         for L, s in ((100.0, 10), (1000.0, 10), (20000.0, 10), (20000.0, 10_000))}}
+                         for L, s in ((100.0, 10), (1000.0, 10), (10000.0, 10), (10000.0, 10_000))}}
     else:
         raise ValueError(f"unknown worker kind {kind!r}")
     return {**out, "rss_mb": _peak_rss_mb(), "rss_import_mb": rss0}
@@ -355,8 +355,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{sc['start_speed']:g} m/s; "
               "200 steps each; mean speed over them):")
         for key, label in (("100:10", "100 m course, steps 10-210"), ("1000:10", "1 km course, steps 10-210"),
-                           ("20000:10", "20 km course, steps 10-210"),
-                           ("20000:10000", "20 km course, steps 10000-10200")):
+                           ("10000:10", "10 km course, steps 10-210"),
+                           ("10000:10000", "10 km course, steps 10000-10200")):
             us, v = cost[key]
             print(f"  {label:<34} {us:8.1f}   ({v:.2f} m/s)")
     print(f"\n{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
