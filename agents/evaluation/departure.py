@@ -14,7 +14,8 @@ from softsoil_env import config
 from softsoil_env.cli import ToolParser
 from softsoil_env.params import ParameterError
 
-from ..common import DEFAULT_ENV_ID, AgentError, cli_error, make_env
+from ..cli import add_env, add_env_kwargs, add_episodes, add_seed
+from ..common import AgentError, cli_error, make_env
 from ..controllers.baselines import EnvSpec
 from ..controllers.residual import Action, ResidualPolicy
 from .evaluate import check_episodes, resolve_policy
@@ -69,11 +70,10 @@ def main(argv: list[str] | None = None) -> int:
 
     p = ToolParser(prog=f"python -m agents.evaluation.{PROG}", description=main.__doc__)
     p.add_argument("policy", help="a shipped residual policy's name or a trained residual policy's directory")
-    p.add_argument("--env", default=DEFAULT_ENV_ID, metavar="ID", help=f"env id (default {DEFAULT_ENV_ID})")
-    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="env keyword arguments, values read as YAML")
-    p.add_argument("--episodes", type=int, default=3, metavar="N", help="episodes (default 3)")
-    p.add_argument("--seed", type=int, default=9000, metavar="S", help="episode k is seeded S + k (default 9000)")
+    add_env(p)
+    add_env_kwargs(p)
+    add_episodes(p, 3, "in all")
+    add_seed(p, 9000)
     try:
         args = p.parse_args(argv)
         env_kwargs = config.parse_key_values(args.env_kwargs, "--env-kwargs")

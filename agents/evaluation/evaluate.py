@@ -104,6 +104,7 @@ from softsoil_env import config
 from softsoil_env.envs.spec import DEFAULT_TORQUE_RANGE, check_torque_range
 from softsoil_env.params import ParameterError
 
+from ..cli import add_env, add_env_kwargs, add_episodes, add_out, add_seed
 from ..common import (
     CLEANRL_ALGO,
     DEFAULT_ENV_ID,
@@ -529,15 +530,11 @@ def _parser() -> argparse.ArgumentParser:
                    help=f"baselines ({', '.join(BASELINES)}; name:key=value,... for parameters), shipped policies "
                         f"({', '.join(shipped_policies())}) and/or trained-model directories (model.zip, "
                         "vecnormalize.json, meta.json)")
-    p.add_argument("--env", default=DEFAULT_ENV_ID, metavar="ID", help=f"env id (default {DEFAULT_ENV_ID})")
-    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="N",
-                   help=f"episodes per policy (default {DEFAULT_EPISODES})")
-    p.add_argument("--seed", type=int, default=DEFAULT_SEED, metavar="S",
-                   help=f"episode k is seeded S + k (default {DEFAULT_SEED}; training uses seeds below 9000)")
-    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="env keyword arguments, values read as YAML (e.g. course_length=800 gvw_klb=[24,32])")
-    p.add_argument("--out", type=Path, required=True,
-                   help="output folder (created; one that holds anything is refused without --overwrite)")
+    add_env(p)
+    add_episodes(p, DEFAULT_EPISODES)
+    add_seed(p, DEFAULT_SEED)
+    add_env_kwargs(p)
+    add_out(p, "output folder (created; one that holds anything is refused without --overwrite)")
     p.add_argument("--overwrite", action="store_true",
                    help="OUT holds files: move them aside to OUT.old-<time> (when the run writes) and write anew")
     p.add_argument("--no-plots", action="store_true", help="CSV and Markdown only")

@@ -64,6 +64,7 @@ from softsoil_env.envs.task import INFLATION_OBSERVATION, vehicle_layout
 from softsoil_env.layout import N_AXLES
 from softsoil_env.params import ParameterError
 
+from ..cli import add_episodes, add_out
 from ..common import AgentError, GracefulStop, StopRequested, command_name, make_env, policy_dir, shipped_policies
 from ..controllers.baselines import Action, EnvSpec, HoldPressure, Policy
 from ..reports import markdown_table
@@ -594,7 +595,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--task-set", choices=sorted(TASK_SETS), default="benchmark",
                    help="the benchmark's 16 tasks (default), or 20 tasks off it over the range the env accepts "
                         "(range, seeds from 77000)")
-    p.add_argument("--episodes", type=int, default=20, help="episodes per policy and task (default 20)")
+    add_episodes(p, 20, "per policy and task")
     p.add_argument("--seed", type=int, help="episode k is seeded S + k (default 10000; 77000 with --task-set range)")
     p.add_argument("--tasks", nargs="+", metavar="LABEL", help="only these tasks of the set (default all)")
     p.add_argument("--baselines", nargs="*", default=list(BASELINES), metavar="NAME",
@@ -608,7 +609,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
                    help="added to every task's env arguments, e.g. inflation_rate_kpa_s=5 (checked on every "
                         "task before any episode)")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    add_out(p)
     args = p.parse_args(argv)
     task_set, default_seed = TASK_SETS[args.task_set]
     labels = [label for label, _, _ in task_set]

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from softsoil_env.cli import ToolParser
 
+from ..cli import add_episodes, add_out, add_seed
 from ..common import (
     AgentError,
     GracefulStop,
@@ -184,9 +185,9 @@ def run_and_write(prog: str, out: Path, stem: str, columns: Sequence[str],
 
 def main(argv: list[str] | None = None) -> int:
     p = ToolParser(prog=command_name("evaluation.task_table"), description=__doc__.split("\n\n")[0])
-    p.add_argument("--episodes", type=int, default=20, help="episodes per baseline and task (default 20)")
-    p.add_argument("--seed", type=int, default=10000, help="episode k is seeded S + k (default 10000)")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    add_episodes(p, 20, "per baseline and task")
+    add_seed(p)
+    add_out(p)
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes {args.episodes}: expected >= 1")

@@ -46,6 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from ..cli import add_episodes, add_out, add_seed
 from ..common import (
     LEGACY_VECNORM_FILE,
     META_FILE,
@@ -265,11 +266,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="the final model (<env>.zip, default) or rl-zoo3's best evaluation (best_model.zip)")
     p.add_argument("--baselines", nargs="*", default=list(DEFAULT_BASELINES), metavar="POLICY",
                    help=f"policies to evaluate beside it (default: {' '.join(DEFAULT_BASELINES)})")
-    p.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="N",
-                   help=f"episodes per policy (default {DEFAULT_EPISODES})")
-    p.add_argument("--seed", type=int, default=DEFAULT_SEED, metavar="S",
-                   help=f"episode k is seeded S + k (default {DEFAULT_SEED})")
-    p.add_argument("--out", type=Path, required=True, help="output folder (created)")
+    add_episodes(p, DEFAULT_EPISODES)
+    add_seed(p, DEFAULT_SEED)
+    add_out(p)
     p.add_argument("--no-plots", action="store_true", help="CSV and Markdown only")
     return p
 
