@@ -3,94 +3,16 @@
 ::
 
     python -m agents.training.train --config configs/agents/ppo_dry_sand.yaml --out runs/ppo_dry_sand
-    python -m agents.training.train --config configs/agents/ppo_dry_sand.yaml --out DIR --timesteps 20000 --seed 3
-    python -m agents.training.train --config configs/agents/sac_dry_sand.yaml --out DIR --tensorboard
-    python -m agents.training.train --config ppo_mixed --out DIR       # a shipped config by name
+    python -m agents.training.train --config ppo_mixed --out DIR --timesteps 20000 --seed 3  # a shipped config
     python -m agents.training.train --resume --out DIR                 # continue a stopped run
-    python -m agents.training.train --resume --out DIR --timesteps 800000   # ... to a new total
-    python -m agents.training.train --config ppo_mixed --out DIR --overwrite  # DIR's old run moved to DIR.old-<time>
+    python -m agents.training.train --config ppo_mixed --out DIR --overwrite  # DIR's old run moved aside
 
-The YAML (``configs/agents/*.yaml``, rl-zoo3's layout plus our ``softsoil:`` block) is read
-and checked by :mod:`agents.training.train_config`, whose docstring lists every key and its default.
-
-Seeds: the training envs are seeded ``seed, seed + 1, ... seed + n_envs - 1`` at their
-first reset (later episodes draw from those generators), the evaluation env during
-training ``eval_seed`` (default ``seed + 1000``). Keep both below 9000:
-``agents.evaluation.evaluate`` uses seeds from 10 000 on (a warning is printed otherwise).
-
-Outputs in ``DIR`` (each result file written atomically: to a temporary file in the
-same directory, then ``os.replace``d, so a reader or a killed run sees the old file or
-the new one, never half of one):
-
-* ``model.zip``, ``vecnormalize.json``: the final policy and its observation/reward
-  normalisation statistics (also written when a signal stops the run);
-  ``meta.json``: algo, env id, env kwargs, seed, ``n_timesteps`` (the total asked
-  for), ``timesteps`` (steps done), ``interrupted``, ``stopped_by`` (``SIGINT``,
-  ``SIGTERM``, ``KeyboardInterrupt``, ``sweep stop (SIGINT)`` for a trial that
-  :mod:`agents.training.sweep` stopped, or ``null``), ``phase`` (``pretrain`` when stopped
-  while cloning, else ``train``), ``resumes`` (one entry per ``--resume``), wall time
-  over all sessions, throughput of the last one, versions; ``resume_state.json``: what
-  ``--resume`` needs besides the model (random generators, counters); ``config.yaml``:
-  the YAML as given. ``python -m agents.evaluation.evaluate --policy DIR`` loads it.
-* ``eval/evaluations.npz`` (SB3's EvalCallback log) and ``eval/best/`` (model,
-  statistics and meta of the best evaluation so far: also a policy directory).
-* ``checkpoints/model_<steps>_steps/``: every ``checkpoint_freq`` steps a policy
-  directory (model, statistics, meta, resume state), built under a temporary name
-  and renamed, so it appears whole. ``agents.evaluation.evaluate --policy`` and ``init_from``
-  load it like any policy directory.
-* ``monitor/train.monitor.csv`` (the native batched env; ``monitor/<i>.monitor.csv``
-  per env otherwise: per-episode return, length, time, and the env's ``position_m``,
-  ``immobilised``, ``reached_goal``), ``progress.csv`` (SB3's logger), ``tb/`` with
-  ``--tensorboard`` (needs the tensorboard package). These logs grow row by row.
-
-Starting, stopping, resuming:
-
-* A start that fails (a bad config or env argument, an unknown id, a corrupt
-  ``init_from``, a bad device, ...) changes nothing on disk: the config is checked and
-  the envs, normalisation, model and teacher are built before ``DIR`` is created or
-  touched. It prints one ``train: error: ...`` line (file, key and value as written)
-  and exits with code 2; so does every other bad input.
-* ``DIR`` must not exist or be empty. One that holds anything (a run, or other files)
-  is refused (exit 2) unless ``--resume`` (continue that run) or ``--overwrite`` (the
-  old contents renamed to ``DIR.old-<YYYYmmdd-HHMMSS>`` first, never mixed with the
-  new run nor deleted).
-* SIGINT (Ctrl-C) and SIGTERM (sent by ``timeout``, Slurm, Kubernetes, ``docker stop``)
-  stop training at the next env step (a second signal at once, possibly in the middle
-  of an update); the model, statistics, resume state and ``meta.json``
-  (``"interrupted": true``) are saved, and the exit code is 128 + the signal number:
-  130 for SIGINT, 143 for SIGTERM (130 for a ``KeyboardInterrupt`` raised otherwise).
-  A signal while cloning saves the partly cloned policy (``"phase": "pretrain"``).
-  SIGKILL cannot be caught: the checkpoints are what survives it. With ``vec_env:
-  subproc`` the env processes ignore both signals and are stopped by the training
-  process.
-* ``--resume --out DIR`` continues the run in ``DIR`` with its own ``config.yaml``, env
-  id and seed (``--config``, ``--env``, ``--seed`` may be given only if they are the
-  run's), to its ``n_timesteps`` or to ``--timesteps N`` (a new total, above the steps
-  done; it also stretches the learning-rate schedule), in the same directory:
-  checkpoints, evaluations, ``eval/best`` (replaced only by a better evaluation),
-  monitor files and ``progress.csv`` continue. It starts from the run's own files or,
-  when its latest checkpoint is further on (a session killed by SIGKILL, which saves
-  nothing), from that checkpoint; a run stopped while cloning starts over (the
-  cloning is deterministic).
-
-  Restored: the network weights and optimiser states, SB3's step and update counters
-  (so the schedules and the evaluation and checkpoint cadence carry on), the
-  normalisation statistics, the random generators of torch, NumPy, Python and the
-  action space, each training env's episode generator (native and dummy envs; also
-  subproc), and SAC's replay buffer (``replay_buffer.npz``, written only by a stop
-  and removed when the run finishes; checkpoints do not hold it, so a resume from a
-  checkpoint starts SAC with an empty buffer). Not restored, so a resumed run is not
-  the uninterrupted run bit for bit: the episodes in progress at the stop (their
-  vehicles' physics is not saved: each env starts a new episode from its generator),
-  PPO's rollout in progress (dropped: its steps, at most ``n_steps x n_envs``, are
-  counted in ``timesteps`` but not learned from), ``VecNormalize``'s running
-  discounted returns (reset to 0, as SB3's ``VecNormalize.load`` does), the
-  100-episode window of SB3's ``rollout/ep_*`` log means, and the ``t`` column of the
-  monitor files and the ``time/`` columns of ``progress.csv``, which count from the
-  resume.
-
-A progress bar goes to stderr: SB3's rich bar when ``rich`` is installed, otherwise a
-plain tqdm bar.
+The YAML is read and checked by :mod:`agents.training.train_config` (every key and its default in
+its docstring). A run directory holds the model, its normalisation statistics (JSON), ``meta.json``,
+the resume state, the config, checkpoints, evaluations (``eval/best/``) and logs, each written
+atomically; a failed start changes nothing on disk; SIGINT and SIGTERM save and exit with 128 + the
+signal; ``--resume`` continues in the same directory. What each file holds, what a resume restores
+and what it does not, and the seeds: docs/training.md ("Nothing is lost, nothing is mixed").
 """
 
 from __future__ import annotations
