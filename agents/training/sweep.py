@@ -8,68 +8,9 @@ on a local Ray instance or a cluster, gathered into one table and one plot, resu
     python -m agents.training.sweep --config seeds_lr --out runs/sweep_seeds_lr --address auto # on a running cluster
     python -m agents.training.sweep --config seeds_lr --out runs/sweep_seeds_lr   # again, after Ctrl-C: resumes
 
-Needs Ray (``pip install "softsoil_env[ray]"``, i.e. ``ray[tune]``); without it the
-command says so and exits with code 2.
-
-The sweep YAML (``configs/sweeps/*.yaml``) is read strictly (a repeated or unknown key
-is refused, named with its value). Its keys:
-
-* ``train_config`` (required): a training YAML of :mod:`agents.training.train` (a path, or a
-  shipped name such as ``ppo_dry_sand``): what every trial starts from. ``env``: its
-  env block, when it has several.
-* ``set``: fixed values applied to every trial; ``grid``: a list of values per
-  parameter, every combination a trial; ``search``: a seeded random search,
-  ``{num_samples: N, seed: S, space: {name: {uniform|loguniform: [lo, hi]} |
-  {randint: [lo, hi]} | {choice: [...]}}}``: ``N`` draws (numpy's ``default_rng(S)``;
-  ``randint`` inclusive of both ends) for each point of the grid. A parameter's name is
-  ``env_id`` (the env block moved to another id: the same hyperparameters on another
-  soil or task), ``seed`` (``softsoil.seed``), ``env_kwargs.<key>`` (an env argument, e.g.
-  ``env_kwargs.gvw_klb``, set where the training config keeps them: the env block's
-  ``env_kwargs``; ``softsoil.env_kwargs.<key>`` is the same), ``softsoil.<key>[.<key>...]``
-  (e.g. ``softsoil.eval_freq``) or a key of the env block (``learning_rate``,
-  ``n_timesteps``, ``n_envs``, ...).
-* ``resources``: ``cpus_per_trial`` (default 1) and ``max_concurrent_trials`` (default:
-  as many as the CPUs allow).
-
-Every trial's training config is built and checked (:func:`agents.training.train_config.config_from_dict`,
-:func:`agents.training.train_config.algo_kwargs`, each distinct env made once) before Ray starts
-or ``DIR`` is touched: a failed start (bad config, Ray missing, no cluster at
-``--address``) changes nothing on disk, prints one ``sweep: error:`` line and exits 2.
-
-Outputs in ``DIR`` (all written atomically):
-
-* ``sweep.yaml`` (the sweep config as given) and ``trials.json`` (every trial's name,
-  parameters and whole training config: the plan a re-run is compared with);
-* ``trials/<name>/``: each trial's :mod:`agents.training.train` run directory, the same files as
-  ``python -m agents.training.train --out`` writes (``model.zip``, ``vecnormalize.json``,
-  ``meta.json``, ``config.yaml``, ``checkpoints/``, ``eval/``, ``monitor/``,
-  ``progress.csv``); ``python -m agents.training.train --config trials/<name>/config.yaml``
-  repeats it alone;
-* ``tune/``: Ray Tune's experiment directory (its state, used to resume);
-* ``results.csv``, ``results.md``: one row per trial: its parameters, status, steps
-  done, and the final evaluation that :mod:`agents.training.train` logs (``eval/evaluations.npz``:
-  mean and standard deviation of the return over the evaluation episodes, their length,
-  the best mean return and its step) and the last :data:`LAST_EPISODES` training
-  episodes (``monitor/``: mean distance, immobilised and goal rates); ``learning_curves.png``:
-  the evaluations' mean return over the steps, one line per trial, and the final one per
-  trial.
-
-Each trial runs :func:`agents.training.train.train` in-process in a Ray worker with
-``cpus_per_trial`` CPUs. Stopping and resuming: SIGINT (Ctrl-C) or SIGTERM ends the
-sweep without losing work: the driver writes ``DIR/stop_requested``, each running trial
-sees it within :data:`STOP_POLL_S` seconds, stops at its next env step and saves as
-``agents.training.train`` does on a signal (``meta.json``: ``"interrupted": true``,
-``"stopped_by": "sweep stop (SIGINT)"``), then ends as errored for Ray Tune (so that a
-restore runs it again); trials not yet started end at once, touching nothing. Ray Tune
-saves its state, the table is written for the trials so far, and the exit code is
-128 + the signal number (130, 143). A second signal stops at once: Ray ends the trials'
-workers without letting them save. The same command again resumes (``Tuner.restore`` of
-``DIR/tune``): finished trials are not run again; a stopped trial continues its run
-(``agents.training.train --resume``) from its own save, or, after a second signal or a SIGKILL,
-from its latest checkpoint (``softsoil.checkpoint_freq``). ``DIR`` must not exist, be empty, or
-hold this same sweep (the plan in ``trials.json``); another one is refused unless
-``--overwrite`` (moved aside to ``DIR.old-<time>``). On a cluster (``--address``) the
-package must be installed on every node and ``DIR`` be on a file system they share.
+Needs Ray (the ``ray`` extra). The sweep YAML's keys (``train_config``, ``set``, ``grid``, ``search``,
+``resources``), what ``DIR`` holds, and how a stop and a resume work: docs/training.md ("Sweeps on
+Ray Tune").
 """
 
 from __future__ import annotations
