@@ -19,59 +19,11 @@ with the package; a directory of that name in the working directory wins), run d
 observations normalised with the saved statistics. The outputs are written atomically
 (:func:`agents.common.atomic_open`).
 
-Episode ``k`` of every policy is the env reset with seed ``S + k`` (``--seed S``,
-default 10 000; ``k = 0 .. N-1``), so all policies meet the same weights, soils and
-courses; the policy is reset with the same seed. Training (:mod:`agents.training.train`) keeps
-its seeds below 9000, so these episodes are unseen. Same seed, same numbers.
-
-Per episode (``episodes.csv``, one row per policy and episode, SI units; computed by
-:mod:`agents.evaluation.metrics`, written by :mod:`agents.reports`):
-
-* ``distance_m``: position of the first axle when the episode ends [m]: at the 40-s
-  time limit, or earlier with ``end_reason`` ``reached_goal`` (the course's end, 1000 m
-  by default, beyond the reach of 40 s), ``immobilised`` or ``pitched_over``;
-  ``duration_s`` says when.
-* ``mean_speed_mps``: ``distance_m / duration_s`` [m/s].
-* ``mean_abs_slip``: mean of ``|slip|`` over the eight wheels and the control steps [-].
-* ``excess_slip_time_s``: time during which *any* wheel's ``|slip|`` exceeds the env's
-  ``slip_threshold`` (0.2) [s]: one spinning wheel counts, as a driver would see it.
-* ``energy_per_m_J``: drive energy (positive work of the wheel torques) over distance
-  [J/m]; empty when the vehicle advanced less than :data:`agents.evaluation.metrics.MIN_DISTANCE_FOR_ENERGY`.
-* ``immobilised``, ``reached_goal``: the env's flags at the end; ``episode_return``:
-  the sum of the env's rewards; ``gvw_klb``, ``start_terrain``. ``reached_goal`` is
-  the episode's *success*: the course's end, or the crest of a slope task.
-
-Then the mobility metrics (after the columns above, so that older outputs keep their
-columns; step ``n`` of ``N`` lasts ``dt_n``, the step's increase of ``time_s``, and
-``v_n`` is the hull speed ``speed_mps`` at its end):
-
-* ``dp_over_w``: DP/W, the mean over the steps of the vehicle's net drawbar pull
-  (``drawbar_pull_N`` summed over the eight wheels: traction less motion resistance)
-  over its weight ``W = gvw_klb`` in newtons [-].
-* ``tractive_efficiency``: the wheels' drawbar work over the drive energy,
-  ``sum_n(DP_n v_n dt_n) / drive_energy_J`` at the end [-]; 0 when the drive energy
-  is below :data:`agents.evaluation.metrics.MIN_ENERGY_FOR_EFFICIENCY` (1 J). Negative when the
-  net pull worked against the motion (rolling back, or resistance above traction).
-* ``drawbar_work_J``: the work done against a towed load,
-  ``sum_n(tow_force_N v_n dt_n)`` [J], on the tasks whose ``info`` has ``tow_force_N``
-  [N]; 0 on the others.
-* ``go``: go / no-go. *Go* when the episode ended at its goal (``reached_goal``), or
-  at the time limit while still moving: the first axle advanced at least the env's
-  ``stuck_distance`` (0.1 m) over the episode's last ``stuck_time`` (3 s), the env's
-  immobilisation test without its 20-s delay. Every other end (``immobilised``,
-  ``pitched_over``, ``left_course``, ``out_of_bounds``) is *no-go*.
-
-Energy per metre, time in excess slip and ``immobilised`` above are mobility metrics too.
-
-``summary.csv`` and ``summary.md`` give per policy the mean and sample standard
-deviation over episodes of each metric, the number of episodes with any excess slip
-(so that a mean of "0.00 s" is not a rounded 0.0025), and the immobilised and
-reached-goal rates; then the same for DP/W, tractive efficiency and drawbar work, and
-the go rate (``go_rate``), in that order after the original columns.
-Figures: ``distance.png`` (mean distance per policy, error bars one standard
-deviation) and ``trace.png`` (position, hull speed, mean ``|slip|`` and the deepest
-wheel's depth below the original surface against time in the first episode of each
-policy: a wheel digging in shows there).
+Episode ``k`` of every policy is the env reset with seed ``S + k`` (``--seed S``, default 10 000), so
+all policies meet the same episodes, unseen in training (which keeps its seeds below 9000). It writes
+``episodes.csv`` (one row per policy and episode), ``summary.csv`` and ``summary.md`` (mean and sample
+std per policy), ``distance.png`` and ``trace.png``; what each metric is: docs/training.md ("What the
+evaluation measures").
 
 Bad input (an unknown policy or env id, a model directory without its files, fewer
 than one episode, a bad ``--env-kwargs``, an ``--out`` that cannot be written, that holds
