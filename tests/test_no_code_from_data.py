@@ -138,21 +138,27 @@ def test_a_statistics_pickle_with_a_payload_is_refused_before_it_runs(tmp_path: 
     assert not marker.exists()
 
 
+def _pickle_into_model(folder: Path, type_name: str, value: Any) -> None:
+    """Rewrite ``folder/model.zip`` with ``value`` pickled into its ``data`` entry's ``_last_obs``, as SB3
+    writes a value it cannot put in JSON (``type_name``: the class the entry says it holds)."""
+    src = folder / "model.zip"
+    with zipfile.ZipFile(src) as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    data = json.loads(entries["data"])
+    data["_last_obs"] = {":type:": f"<class '{type_name}'>",
+                         ":serialized:": base64.b64encode(pickle.dumps(value)).decode()}
+    entries["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(src, "w") as z:
+        for n, b in entries.items():
+            z.writestr(n, b)
+
+
 def test_a_model_file_with_a_payload_in_its_data_is_refused_before_it_runs(tmp_path: Path) -> None:
     from agents import policy_files as pf
 
     marker = tmp_path / "ran"
     d = _policy_copy(tmp_path)
-    src = d / "model.zip"
-    with zipfile.ZipFile(src) as z:
-        entries = {n: z.read(n) for n in z.namelist()}
-    data = json.loads(entries["data"])
-    data["_last_obs"] = {":type:": "<class 'numpy.ndarray'>",
-                         ":serialized:": base64.b64encode(pickle.dumps(_Payload(marker))).decode()}
-    entries["data"] = json.dumps(data).encode()
-    with zipfile.ZipFile(src, "w") as z:
-        for n, b in entries.items():
-            z.writestr(n, b)
+    _pickle_into_model(d, "numpy.ndarray", _Payload(marker))
     with pytest.raises(pf.UntrustedPickle, match=r"entry '_last_obs': refers to posix\.system"):
         ev.load_trained(d, gym.make(SAND))
     assert not marker.exists()
@@ -228,16 +234,7 @@ def test_the_trust_step_rewrites_a_model_file_whose_values_need_more_than_data(t
     from agents import policy_files as pf
 
     d = _policy_copy(tmp_path)
-    src = d / "model.zip"
-    with zipfile.ZipFile(src) as z:
-        entries = {n: z.read(n) for n in z.namelist()}
-    data = json.loads(entries["data"])
-    data["_last_obs"] = {":type:": "<class 'fractions.Fraction'>",
-                         ":serialized:": base64.b64encode(pickle.dumps(Fraction(1, 3))).decode()}
-    entries["data"] = json.dumps(data).encode()
-    with zipfile.ZipFile(src, "w") as z:
-        for n, b in entries.items():
-            z.writestr(n, b)
+    _pickle_into_model(d, "fractions.Fraction", Fraction(1, 3))
     env = gym.make(SAND)
     with pytest.raises(pf.UntrustedPickle, match=r"refers to fractions\.Fraction"):
         ev.load_trained(d, env)
