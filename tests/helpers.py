@@ -123,3 +123,18 @@ class Blocker(importlib.abc.MetaPathFinder):
         return None
 sys.meta_path.insert(0, Blocker())
 """
+
+
+def same_bits(a: object, b: object) -> bool:
+    """Equal, bit for bit, through dicts, lists, tuples and (object) arrays."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same_bits(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(same_bits(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray) and a.dtype == object:
+        return isinstance(b, np.ndarray) and a.shape == b.shape and all(
+            same_bits(x, y) for x, y in zip(a.ravel(), b.ravel()))
+    if isinstance(a, (np.ndarray, float, int, np.number, bool, np.bool_)):
+        x, y = np.ascontiguousarray(a), np.ascontiguousarray(b)
+        return x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
+    return a == b

@@ -20,6 +20,8 @@ import softsoil_env
 from softsoil_env.params import ParameterError
 from softsoil_env.physics.contact import out_of_bounds
 
+from helpers import same_bits
+
 IDLE = {"stuck_min_time": 100.0, "course_length": 100.0}  # no torque, never immobilised: runs to the limit
 
 
@@ -71,20 +73,6 @@ def test_vector_env_truncates_at_the_env_time_limit(hz: float, limit_s: float, s
 # ---------------------------------------------------------------------- 2. pickle and deepcopy
 
 
-def _same(a: object, b: object) -> bool:
-    """Equal, bit for bit, through dicts, lists, tuples and (object) arrays."""
-    if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, (list, tuple)):
-        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
-    if isinstance(a, np.ndarray) and a.dtype == object:
-        return isinstance(b, np.ndarray) and a.shape == b.shape and all(
-            _same(x, y) for x, y in zip(a.ravel(), b.ravel()))
-    if isinstance(a, (np.ndarray, float, int, np.number, bool, np.bool_)):
-        return bool(np.array_equal(a, b))
-    return a == b
-
-
 def _copies(env: object) -> list[object]:
     return [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
 
@@ -112,12 +100,12 @@ def test_single_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
     for a in actions:
         ref = env.step(a)
         for c in copies:
-            assert _same(c.step(a), ref)
+            assert same_bits(c.step(a), ref)
         if ref[2] or ref[3]:  # the next episode too: the generator was copied
             ends += 1
             ref_reset = env.reset()
             for c in copies:
-                assert _same(c.reset(), ref_reset)
+                assert same_bits(c.reset(), ref_reset)
     assert ends == 1  # 7 + 13 steps: the 1-s episode ended and the next one was compared
 
 
@@ -125,7 +113,7 @@ def test_single_env_pickles_before_reset_and_keeps_its_arguments() -> None:
     env = gym.make("SoftSoil/LAV8x8-LeanClay-v1", control_hz=40.0, gvw_klb=(24.0, 32.0))
     for c in _copies(env):
         assert c.unwrapped.sim_params == env.unwrapped.sim_params
-        assert _same(c.reset(seed=1), env.reset(seed=1))
+        assert same_bits(c.reset(seed=1), env.reset(seed=1))
 
 
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
@@ -144,7 +132,7 @@ def test_vector_env_pickle_and_deepcopy_resume_bit_for_bit(mode: AutoresetMode) 
         a = rng.uniform(-1, 1, (3, 8)).astype(np.float32)
         ref = venv.step(a)
         for c in copies:
-            assert _same(c.step(a), ref)
+            assert same_bits(c.step(a), ref)
     assert venv.unwrapped._steps.tolist() == copies[0].unwrapped._steps.tolist()
 
 
@@ -164,8 +152,8 @@ def test_sb3_vec_env_pickle_and_deepcopy_resume_bit_for_bit() -> None:
         n_done += int(done.sum())
         for c in copies:
             o2, r2, d2, i2 = c.step(a)
-            assert _same((o2, r2, d2), (obs, rew, done))
-            assert _same(_strip_wall_time(i2), _strip_wall_time(infos))
+            assert same_bits((o2, r2, d2), (obs, rew, done))
+            assert same_bits(_strip_wall_time(i2), _strip_wall_time(infos))
     assert n_done == 3
 
 
@@ -243,7 +231,6 @@ def test_guard_never_fires_in_normal_episodes(env_id: str) -> None:
         assert not info["out_of_bounds"], info
         if term or trunc:
             env.reset()
-
 
 
 @pytest.mark.parametrize("env_id", ["SoftSoil/LAV8x8-LeanClay-v1", "SoftSoil/LAV8x8-Mixed-v1"])

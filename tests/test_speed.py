@@ -30,22 +30,9 @@ from softsoil_env.physics import backend
 from softsoil_env.physics.terrain import Course
 from softsoil_env.studies import benchmark
 
+from helpers import same_bits
+
 SHORT = {"time_limit": 1.0}  # 20 steps: several episodes in a short run
-
-
-def _same(a: object, b: object) -> bool:
-    """Equal, bit for bit, through dicts, lists, tuples and (object) arrays."""
-    if isinstance(a, dict):
-        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
-    if isinstance(a, (list, tuple)):
-        return isinstance(b, (list, tuple)) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
-    if isinstance(a, np.ndarray) and a.dtype == object:
-        return isinstance(b, np.ndarray) and a.shape == b.shape and all(_same(x, y) for x, y in zip(a.ravel(),
-                                                                                                  b.ravel()))
-    if isinstance(a, (np.ndarray, float, int, np.number, bool, np.bool_)):
-        x, y = np.ascontiguousarray(a), np.ascontiguousarray(b)
-        return x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes()
-    return a == b
 
 
 def _rollout(env_id: str, n: int, threads: int, mode: AutoresetMode, steps: int = 45, **kwargs: object) -> list:
@@ -69,7 +56,7 @@ def test_threads_and_resets_beside_the_step_change_nothing(env_id: str, mode: Au
     ends = sum(int(np.sum(r[2] | r[3])) for r in two[1:])
     assert ends >= 16, f"only {ends} episode ends: the reset path was not exercised"
     for t, (a, b) in enumerate(zip(two, one)):
-        assert _same(a, b), f"step {t}: two threads differ from one"
+        assert same_bits(a, b), f"step {t}: two threads differ from one"
 
 
 def test_bodies_read_and_written_in_place_step_as_pymunks_batch_io() -> None:
@@ -91,7 +78,7 @@ def test_bodies_read_and_written_in_place_step_as_pymunks_batch_io() -> None:
             rows.append(venv.step(rng.uniform(-1, 1, venv.action_space.shape).astype(np.float32)))
         runs.append(rows)
         venv.close()
-    assert _same(runs[0], runs[1])
+    assert same_bits(runs[0], runs[1])
 
 
 def test_body_fields_read_what_pymunk_reports() -> None:
@@ -122,11 +109,11 @@ def test_a_copy_of_a_copy_after_autoresets_resumes_bit_for_bit() -> None:
         venv.step(a)
     first = pickle.loads(pickle.dumps(venv))
     for a in actions[25:40]:
-        assert _same(first.step(a), venv.step(a))
+        assert same_bits(first.step(a), venv.step(a))
     second = pickle.loads(pickle.dumps(first))
     for a in actions[40:]:
         ref = venv.step(a)
-        assert _same(first.step(a), ref) and _same(second.step(a), ref)
+        assert same_bits(first.step(a), ref) and same_bits(second.step(a), ref)
 
 
 def test_queue_items_are_each_taken_once() -> None:
