@@ -1,7 +1,7 @@
 """Helpers shared by the model's test files: the shipped tire and terrains and the two model settings
 (``test_soil_tire``, ``test_soil_tire_extensions``); a settled 8x8 vehicle on a uniform course and the
 time steps it runs at (``test_simulation``, ``test_vehicle``, ``test_terrain``, ``test_contact``,
-``test_backend``)."""
+``test_backend``); the bit-for-bit comparison of env outputs (``same_bits``)."""
 
 from __future__ import annotations
 
