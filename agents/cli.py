@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from softsoil_env.cli import ToolParser as BaseParser
+from softsoil_env.cli import exit_code
 from softsoil_env.params import ParameterError
 
 from .common import DEFAULT_ENV_ID, AgentError, cli_error, command_name
@@ -82,4 +83,4 @@ def run(prog: str, body: Callable[[Sequence[str] | None], int], argv: Sequence[s
     except (AgentError, ParameterError) as err:
         return cli_error(prog, str(err))
     except SystemExit as ex:  # --help and --version
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)

@@ -30,6 +30,13 @@ def error_line(prog: str, msg: str) -> int:
     return 2
 
 
+def exit_code(stop: SystemExit) -> int:
+    """The exit code of a ``SystemExit`` a parser raised (``--help``: 0; a refusal: its code, 2)."""
+    if stop.code is None:
+        return 0
+    return stop.code if isinstance(stop.code, int) else 2
+
+
 class ToolParser(argparse.ArgumentParser):
     """argparse whose errors are one line on stderr and exit code 2 (argparse's own print the usage first)."""
 

@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from softsoil_env import config
-from softsoil_env.cli import ToolParser
+from softsoil_env.cli import ToolParser, exit_code
 from softsoil_env.params import ParameterError
 
 from ..cli import add_env, add_env_kwargs, add_episodes, add_seed
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     except (AgentError, ParameterError) as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help, or argparse's own error (exit 2)
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     print(f"{args.policy} on {args.env} {env_kwargs}: |action - {policy.settings.base}'s action| "
           f"(residual scale {policy.settings.scale:g}) [action units]")
     print("seed   steps  torque mean  torque max  inflation mean  inflation max  distance [m]  pressure [kPa]")

@@ -53,6 +53,7 @@ import numpy.typing as npt
 from tqdm import tqdm
 
 from softsoil_env import config
+from softsoil_env.cli import exit_code
 from softsoil_env.envs.spec import DEFAULT_TORQUE_RANGE, check_torque_range
 from softsoil_env.params import ParameterError
 
@@ -521,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
     except (AgentError, ParameterError) as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     problem = unwritable_folder(args.out)  # checked, not created: a failed start changes nothing on disk
     if problem:
         return cli_error(PROG, f"--out {str(args.out)!r}: {problem}")

@@ -46,6 +46,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import yaml
 
+from softsoil_env.cli import exit_code
+
 from ..cli import add_episodes, add_out, add_seed
 from ..common import (
     LEGACY_VECNORM_FILE,
@@ -322,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     except AgentError as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     except OSError as err:
         return cli_error(PROG, f"--out {str(args.out)!r}: cannot write ({err})")
     if table:

@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
-from softsoil_env.cli import ToolParser
+from softsoil_env.cli import ToolParser, exit_code
 from softsoil_env.params import ModelParams, ParameterError
 
 from ..common import atomic_dir, atomic_write_json, atomic_write_text, cli_error, command_name
@@ -325,7 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
     except SystemExit as ex:
-        return int(ex.code) if isinstance(ex.code, int) else (0 if ex.code is None else 2)
+        return exit_code(ex)
     if not 1 <= args.max_evaluations <= 100_000:
         return cli_error(PROG, f"--max-evaluations = {args.max_evaluations!r}: expected an integer in [1, 100000]")
     try:

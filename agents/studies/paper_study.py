@@ -51,6 +51,7 @@ import numpy as np
 from tqdm import tqdm
 
 from softsoil_env import config
+from softsoil_env.cli import exit_code
 from softsoil_env.envs import spec
 from softsoil_env.params import (
     ModelParams,
@@ -497,7 +498,7 @@ def main(argv: list[str] | None = None) -> int:
     except StudyError as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     try:
         plan = plan_study(scenario=args.scenario, terrains=args.terrain, gvw_klb=args.gvw_klb,
                           profile=args.profile, duration=args.duration, physics_dt=args.physics_dt,

@@ -61,7 +61,7 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
-from softsoil_env.cli import ToolParser
+from softsoil_env.cli import ToolParser, exit_code
 from softsoil_env.envs.single_wheel_env import LOAD_KN_RANGE, LOAD_NOTE
 from softsoil_env.envs.spec import INFLATION_KPA_RANGE
 from softsoil_env.params import ModelParams, ParameterError, TerrainParams, TireParams, check_number, replace_checked
@@ -643,7 +643,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
     except SystemExit as ex:  # argparse's own errors (exit 2) and --help (exit 0)
-        return int(ex.code) if isinstance(ex.code, int) else (0 if ex.code is None else 2)
+        return exit_code(ex)
 
     load_kn: float = args.load_kn
     try:  # the single-wheel env's ranges: the loads and pressures where the rig's physics was shown to hold

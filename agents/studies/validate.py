@@ -40,7 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from softsoil_env import config
-from softsoil_env.cli import ToolParser
+from softsoil_env.cli import ToolParser, exit_code
 from softsoil_env.params import ModelParams, ParameterError, TireParams
 from softsoil_env.physics import soil_tire
 
@@ -457,7 +457,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
     except SystemExit as ex:
-        return int(ex.code) if isinstance(ex.code, int) else (0 if ex.code is None else 2)
+        return exit_code(ex)
     if args.out is None and args.docs is None:
         return cli_error(PROG, "expected --out DIR, --docs DOCS or both")
     try:

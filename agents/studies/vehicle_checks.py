@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from softsoil_env import config
+from softsoil_env.cli import exit_code
 from softsoil_env.layout import N_AXLES, N_WHEELS
 from softsoil_env.params import G, ModelParams, ParameterError, SimulationParams
 from softsoil_env.physics.simulation import Simulation
@@ -108,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = p.parse_args(argv)
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     except ValueError as err:
         return cli_error(PROG, str(err))
     if not (math.isfinite(args.gvw_klb) and args.gvw_klb > 0.0):

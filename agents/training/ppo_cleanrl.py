@@ -74,6 +74,7 @@ import torch
 from torch import nn
 
 from softsoil_env import config
+from softsoil_env.cli import exit_code
 from softsoil_env.params import ParameterError
 
 from ..common import (
@@ -683,7 +684,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (AgentError, ParameterError) as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     except KeyboardInterrupt as stopped:  # a signal before training began: nothing was written
         print(f"{PROG}: stopped before training began; nothing written", file=sys.stderr)
         return stop_exit_code(getattr(stopped, "signum", None))

@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from softsoil_env.cli import exit_code
+
 from ..common import (
     META_FILE,
     AgentError,
@@ -814,7 +816,7 @@ def main(argv: list[str] | None = None) -> int:
     except AgentError as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     try:
         if args.num_cpus is not None and args.num_cpus < 1:
             raise AgentError(f"--num-cpus {args.num_cpus}: expected a whole number >= 1")

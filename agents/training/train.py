@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from softsoil_env.cli import exit_code
+
 from ..common import (
     META_FILE,
     MODEL_FILE,
@@ -1018,7 +1020,7 @@ def main(argv: list[str] | None = None) -> int:
     except AgentError as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:  # --help
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     try:
         if args.resume:
             cfg = resume_config(args.out, args.config, env_id=args.env, timesteps=args.timesteps, seed=args.seed)

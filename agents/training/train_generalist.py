@@ -55,6 +55,7 @@ import yaml
 from torch import nn
 
 import softsoil_env
+from softsoil_env.cli import exit_code
 from softsoil_env.envs import privileged as pv
 from softsoil_env.params import ParameterError
 
@@ -694,7 +695,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (AgentError, ParameterError) as err:
         return cli_error(PROG, str(err))
     except SystemExit as ex:
-        return int(ex.code) if isinstance(ex.code, int) else 0
+        return exit_code(ex)
     except KeyboardInterrupt as stopped:
         print(f"{PROG}: stopped before training began; nothing written", file=sys.stderr)
         return stop_exit_code(getattr(stopped, "signum", None))
