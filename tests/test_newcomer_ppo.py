@@ -12,7 +12,7 @@ import softsoil_env  # noqa: F401
 def test_plain_sb3_ppo_on_the_default_action_space_learns_to_drive() -> None:
     """``make_vec_env`` + ``VecNormalize`` + ``PPO("MlpPolicy")`` with SB3's defaults, 50,000 steps on
     ``SoftSoil/LAV8x8-DrySand-v1`` with the env's default arguments: the deterministic policy drives
-    on an unseen episode (on the -v0 ids' signed default it stayed at 0.3 m, immobilised)."""
+    on an unseen episode (with signed torques, ``torque_range=(-1, 1)``, the same script stays at a standstill)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecNormalize
